@@ -9,6 +9,7 @@
 
 pub mod control;
 pub mod lab;
+pub mod lanes;
 pub mod mission;
 pub mod model;
 pub mod report;

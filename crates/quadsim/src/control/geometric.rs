@@ -9,8 +9,8 @@
 //! moments u2 = I·(−kR·e_R − kω·e_ω) + ω × I·ω. The mixer turns (u1, u2) into motor thrusts
 //! (clamped at zero) and speeds ω_i = sqrt(F_i/kF), clamped to the motors' speed range.
 
-use nalgebra::{Matrix3, Vector3};
-
+use crate::lanes::Real;
+use crate::model::quad3d::rotation;
 use crate::model::{Mixer, Quad3d, Vehicle};
 
 /// Gains of the geometric controller.
@@ -84,10 +84,6 @@ pub struct Geometric {
     pub omega_range: (f64, f64),
 }
 
-fn vee(s: &Matrix3<f64>) -> Vector3<f64> {
-    Vector3::new(-s[(1, 2)], s[(0, 2)], -s[(0, 1)])
-}
-
 impl Geometric {
     /// The controller for `vehicle` flown as `model` (same mass, inertia, rotor layout).
     pub fn new(vehicle: &Vehicle, model: &Quad3d, gains: GeometricGains) -> Geometric {
@@ -102,47 +98,171 @@ impl Geometric {
         }
     }
 
+    /// The controller's numbers as [`Se3`] values.
+    pub fn se3(&self) -> Se3<f64> {
+        let k = &self.gains;
+        Se3 {
+            kp_pos: k.kp_pos,
+            kd_pos: k.kd_pos,
+            kp_att: k.kp_att,
+            kd_att: k.kd_att,
+            mass: self.mass,
+            inertia: self.inertia,
+            g: self.g,
+            k_f: self.k_f,
+            to_thrusts: std::array::from_fn(|i| {
+                std::array::from_fn(|j| self.mixer.to_thrusts[(i, j)])
+            }),
+            omega_min: self.omega_range.0,
+            omega_max: self.omega_range.1,
+        }
+    }
+
     /// The command for 3D state `x` (see `model::quad3d`) and reference `r`.
     pub fn command(&self, x: &[f64], r: &FlatOutput) -> GeometricCommand {
-        let k = &self.gains;
-        let m = self.mass;
-        let mut f_des = Vector3::zeros();
-        for i in 0..3 {
-            let ex = x[i] - r.pos[i];
-            let ev = x[3 + i] - r.vel[i];
-            f_des[i] = m * (-k.kp_pos[i] * ex - k.kd_pos[i] * ev + r.acc[i]);
-        }
-        f_des.z += m * self.g;
-        let rot = Quad3d::rotation(x);
-        let b3 = rot.column(2).into_owned();
-        let thrust = f_des.dot(&b3);
-        // Desired attitude; a vanishing F_des (free fall wanted) keeps the current b3.
-        let n = f_des.norm();
-        let b3_des = if n > 1e-12 { f_des / n } else { b3 };
-        let c1 = Vector3::new(r.yaw.cos(), r.yaw.sin(), 0.0);
-        let b2_raw = b3_des.cross(&c1);
-        let b2_des = if b2_raw.norm() > 1e-12 {
-            b2_raw.normalize()
-        } else {
-            rot.column(1).into_owned()
-        };
-        let b1_des = b2_des.cross(&b3_des);
-        let r_des = Matrix3::from_columns(&[b1_des, b2_des, b3_des]);
-        let e_r = vee(&(0.5 * (r_des.transpose() * rot - rot.transpose() * r_des)));
-        let w = Vector3::new(x[10], x[11], x[12]);
-        let e_w = w - Vector3::new(0.0, 0.0, r.yaw_rate);
-        let i = Matrix3::from_diagonal(&Vector3::from(self.inertia));
-        let u2 = i * (-k.kp_att * e_r - k.kd_att * e_w) + w.cross(&(i * w));
-        let moments = [u2.x, u2.y, u2.z];
-        let thrusts = self.mixer.thrusts(thrust, moments);
+        let (s, c) = r.yaw.sin_cos();
+        let c = command(
+            &self.se3(),
+            x,
+            &Target {
+                pos: r.pos,
+                vel: r.vel,
+                acc: r.acc,
+                yaw_cos: c,
+                yaw_sin: s,
+                yaw_rate: r.yaw_rate,
+            },
+        );
         GeometricCommand {
-            thrust,
-            moments,
-            omega: thrusts.0.map(|f| {
-                (f / self.k_f)
-                    .sqrt()
-                    .clamp(self.omega_range.0, self.omega_range.1)
-            }),
+            thrust: c.thrust,
+            moments: c.moments,
+            omega: c.omega,
         }
+    }
+}
+
+/// The controller's numbers in a [`Real`] type (one vehicle, or many side by side); see
+/// [`Geometric`] and [`GeometricGains`] for their meaning.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Se3<T> {
+    /// Position gains per world axis [1/s²].
+    pub kp_pos: [T; 3],
+    /// Velocity gains per world axis [1/s].
+    pub kd_pos: [T; 3],
+    /// Attitude gain [1/s²].
+    pub kp_att: T,
+    /// Body-rate gain [1/s].
+    pub kd_att: T,
+    /// Mass [kg].
+    pub mass: T,
+    /// Diagonal inertia [kg·m²].
+    pub inertia: [T; 3],
+    /// Gravity [m/s²].
+    pub g: T,
+    /// kF [N/(rad/s)²].
+    pub k_f: T,
+    /// The inverse mixer, row-major: [F1..F4] = M·[T, τx, τy, τz].
+    pub to_thrusts: [[T; 4]; 4],
+    /// Lowest motor speed [rad/s].
+    pub omega_min: T,
+    /// Highest motor speed [rad/s].
+    pub omega_max: T,
+}
+
+/// A reference point in a [`Real`] type, with the yaw as its cosine and sine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target<T> {
+    /// Position [m].
+    pub pos: [T; 3],
+    /// Velocity [m/s].
+    pub vel: [T; 3],
+    /// Acceleration [m/s²].
+    pub acc: [T; 3],
+    /// cos(yaw).
+    pub yaw_cos: T,
+    /// sin(yaw).
+    pub yaw_sin: T,
+    /// Yaw rate [rad/s].
+    pub yaw_rate: T,
+}
+
+/// The controller's output in a [`Real`] type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command<T> {
+    /// Collective thrust u1 [N].
+    pub thrust: T,
+    /// Body moments u2 [N·m].
+    pub moments: [T; 3],
+    /// Commanded motor speeds [rad/s].
+    pub omega: [T; 4],
+}
+
+#[inline(always)]
+fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+fn norm<T: Real>(a: [T; 3]) -> T {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// The geometric controller `c`'s command for 3D state `x` and target `r` (the module docs
+/// give the law).
+#[inline(always)]
+pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
+    let m = c.mass;
+    let mut f_des: [T; 3] = std::array::from_fn(|i| {
+        let ex = x[i] - r.pos[i];
+        let ev = x[3 + i] - r.vel[i];
+        m * (-(c.kp_pos[i] * ex) - c.kd_pos[i] * ev + r.acc[i])
+    });
+    f_des[2] = f_des[2] + m * c.g;
+    let rot = rotation(&[x[6], x[7], x[8], x[9]]);
+    let col = |j: usize| [rot[0][j], rot[1][j], rot[2][j]];
+    let b3 = col(2);
+    let thrust = f_des[0] * b3[0] + f_des[1] * b3[1] + f_des[2] * b3[2];
+    // Desired attitude; a vanishing F_des (free fall wanted) keeps the current b3.
+    let tiny = T::splat(1e-12);
+    let n = norm(f_des);
+    let big = n.gt(tiny);
+    let b3_des: [T; 3] = std::array::from_fn(|i| T::select(big, f_des[i] / n, b3[i]));
+    let zero = T::splat(0.0);
+    let b2_raw = cross(b3_des, [r.yaw_cos, r.yaw_sin, zero]);
+    let n2 = norm(b2_raw);
+    let big2 = n2.gt(tiny);
+    let b1_cur = col(1);
+    let b2_des: [T; 3] = std::array::from_fn(|i| T::select(big2, b2_raw[i] / n2, b1_cur[i]));
+    let b1_des = cross(b2_des, b3_des);
+    let rd = [b1_des, b2_des, b3_des]; // columns of R_des
+                                       // S = R_desᵀ·R; e_R = ½·vee(S − Sᵀ) = ½·(S21 − S12, S02 − S20, S10 − S01).
+    let s = |i: usize, j: usize| rd[i][0] * rot[0][j] + rd[i][1] * rot[1][j] + rd[i][2] * rot[2][j];
+    let e_r = [
+        (s(2, 1) - s(1, 2)) * 0.5,
+        (s(0, 2) - s(2, 0)) * 0.5,
+        (s(1, 0) - s(0, 1)) * 0.5,
+    ];
+    let w = [x[10], x[11], x[12]];
+    let e_w = [w[0], w[1], w[2] - r.yaw_rate];
+    let inertia = c.inertia;
+    let iw = [inertia[0] * w[0], inertia[1] * w[1], inertia[2] * w[2]];
+    let gyro = cross(w, iw);
+    let moments: [T; 3] =
+        std::array::from_fn(|i| inertia[i] * (-(c.kp_att * e_r[i]) - c.kd_att * e_w[i]) + gyro[i]);
+    let wrench = [thrust, moments[0], moments[1], moments[2]];
+    let omega = std::array::from_fn(|i| {
+        let row = c.to_thrusts[i];
+        let f = (row[0] * wrench[0] + row[1] * wrench[1] + row[2] * wrench[2] + row[3] * wrench[3])
+            .max(zero);
+        (f / c.k_f).sqrt().max(c.omega_min).min(c.omega_max)
+    });
+    Command {
+        thrust,
+        moments,
+        omega,
     }
 }

@@ -27,7 +27,9 @@
 //! time scales of interest (the motors then follow their command at once), or keep them on
 //! with the preset's τm; a fixed-step method needs a step below about 2·τm to stay stable.
 
-use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector4};
+
+use crate::lanes::Real;
 
 use super::{Column, Ground, Thrusts, Vehicle};
 
@@ -221,72 +223,33 @@ impl Quad3d {
 
     /// Rotation body → world of the (normalised) attitude in `x`.
     pub fn rotation(x: &[f64]) -> Matrix3<f64> {
-        UnitQuaternion::from_quaternion(Quaternion::new(x[6], x[7], x[8], x[9]))
-            .to_rotation_matrix()
-            .into_inner()
+        let r = rotation(&[x[6], x[7], x[8], x[9]]);
+        Matrix3::from_fn(|i, j| r[i][j])
+    }
+
+    /// The parameters as [`Plant`] values.
+    pub fn plant(&self) -> Plant<f64> {
+        Plant {
+            mass: self.mass,
+            inertia: self.inertia,
+            g: self.g,
+            k_f: self.k_f,
+            k_m: self.k_m,
+            rotors: self.rotors,
+            tau_m: self.motor_lag.unwrap_or(1.0),
+            omega_min: self.omega_range.0,
+            omega_max: self.omega_range.1,
+            drag: self.drag,
+            motor_lag: self.motor_lag.is_some(),
+            drag_on: self.drag != [0.0; 3],
+            ground: self.ground == Ground::On,
+        }
     }
 
     /// Writes dx/dt for state `x` under commanded motor speeds `omega_cmd` [rad/s].
     #[inline]
     pub fn deriv(&self, x: &[f64], omega_cmd: &[f64; 4], dx: &mut [f64]) {
-        let (lo, hi) = self.omega_range;
-        let cmd = omega_cmd.map(|w| w.clamp(lo, hi));
-        let omega: [f64; 4] = match self.motor_lag {
-            Some(tau) => {
-                let w = [x[13], x[14], x[15], x[16]];
-                for i in 0..4 {
-                    dx[13 + i] = (cmd[i] - w[i]) / tau;
-                }
-                w
-            }
-            None => cmd,
-        };
-        // Rotor forces and body moments.
-        let mut thrust = 0.0;
-        let mut tau = Vector3::<f64>::zeros();
-        for i in 0..4 {
-            let f = self.k_f * omega[i] * omega[i];
-            thrust += f;
-            tau.x += self.rotors[i][1] * f;
-            tau.y -= self.rotors[i][0] * f;
-            tau.z += SPIN[i] * self.k_m * omega[i] * omega[i];
-        }
-        let r = Self::rotation(x);
-        let v = Vector3::new(x[3], x[4], x[5]);
-        let mut force_b = Vector3::new(0.0, 0.0, thrust);
-        if self.drag != [0.0; 3] {
-            let vb = r.transpose() * v;
-            force_b -= Vector3::new(
-                self.drag[0] * vb.x,
-                self.drag[1] * vb.y,
-                self.drag[2] * vb.z,
-            );
-        }
-        let acc = r * force_b / self.mass - Vector3::new(0.0, 0.0, self.g);
-        if self.ground == Ground::On && x[2] <= 0.0 && x[5] <= 0.0 && acc.z <= 0.0 {
-            // Resting on the ground: the contact holds position, velocity and attitude.
-            dx[..13].fill(0.0);
-            return;
-        }
-        dx[0] = x[3];
-        dx[1] = x[4];
-        dx[2] = x[5];
-        dx[3] = acc.x;
-        dx[4] = acc.y;
-        dx[5] = acc.z;
-        // Quaternion kinematics with norm stabilisation.
-        let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
-        let (p, q, rr) = (x[10], x[11], x[12]);
-        let err = qw * qw + qx * qx + qy * qy + qz * qz - 1.0;
-        dx[6] = 0.5 * (-qx * p - qy * q - qz * rr) - err * qw;
-        dx[7] = 0.5 * (qw * p + qy * rr - qz * q) - err * qx;
-        dx[8] = 0.5 * (qw * q - qx * rr + qz * p) - err * qy;
-        dx[9] = 0.5 * (qw * rr + qx * q - qy * p) - err * qz;
-        // Euler's equations, diagonal inertia.
-        let [ixx, iyy, izz] = self.inertia;
-        dx[10] = (tau.x - (izz - iyy) * q * rr) / ixx;
-        dx[11] = (tau.y - (ixx - izz) * p * rr) / iyy;
-        dx[12] = (tau.z - (iyy - ixx) * p * q) / izz;
+        deriv(&self.plant(), x, omega_cmd, dx);
     }
 
     /// Rescales the quaternion in `x` to unit norm (a projection for fixed-step methods).
@@ -296,13 +259,7 @@ impl Quad3d {
 
     /// Rescales the four components of `x` from `qi` on to unit norm.
     pub fn normalize_at(x: &mut [f64], qi: usize) {
-        let q = &mut x[qi..qi + 4];
-        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if n > 0.0 {
-            for v in q {
-                *v /= n;
-            }
-        }
+        normalize(&mut x[qi..qi + 4]);
     }
 
     /// Roll, pitch, yaw [rad] (Z-Y-X Euler angles) of the attitude in `x`.
@@ -310,6 +267,133 @@ impl Quad3d {
         let (r, p, y) =
             UnitQuaternion::from_quaternion(Quaternion::new(x[6], x[7], x[8], x[9])).euler_angles();
         [r, p, y]
+    }
+}
+
+/// The model's numbers in a [`Real`] type: `f64` for one vehicle, [`crate::lanes::Lanes`] for
+/// many side by side (see [`Quad3d`] for their meaning and units). The flags are the model's
+/// structure, shared by all lanes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plant<T> {
+    /// Mass [kg].
+    pub mass: T,
+    /// Diagonal inertia [kg·m²].
+    pub inertia: [T; 3],
+    /// Gravity [m/s²].
+    pub g: T,
+    /// kF [N/(rad/s)²].
+    pub k_f: T,
+    /// kM [N·m/(rad/s)²].
+    pub k_m: T,
+    /// Rotor positions (x, y) [m].
+    pub rotors: [[T; 2]; 4],
+    /// Motor time constant [s] (used with `motor_lag`).
+    pub tau_m: T,
+    /// Lowest motor speed [rad/s].
+    pub omega_min: T,
+    /// Highest motor speed [rad/s].
+    pub omega_max: T,
+    /// Linear body-frame drag coefficients [N/(m/s)] (used with `drag_on`).
+    pub drag: [T; 3],
+    /// Motor speeds are states (17 components) rather than following the command (13).
+    pub motor_lag: bool,
+    /// Drag is modelled.
+    pub drag_on: bool,
+    /// The ground's contact rule applies.
+    pub ground: bool,
+}
+
+/// Rotation matrix body → world, `r[i][j]`, of the quaternion `q` (qw, qx, qy, qz) after
+/// normalising it. The matrix is quadratic in q, so the normalisation is one division by |q|²
+/// (no square root).
+#[inline(always)]
+pub fn rotation<T: Real>(q: &[T; 4]) -> [[T; 3]; 3] {
+    let [w, x, y, z] = *q;
+    let (ww, xx, yy, zz) = (w * w, x * x, y * y, z * z);
+    let (xy, xz, yz) = (x * y, x * z, y * z);
+    let (wx, wy, wz) = (w * x, w * y, w * z);
+    let k = T::splat(1.0) / (ww + xx + yy + zz);
+    let k2 = k * 2.0;
+    [
+        [(ww + xx - yy - zz) * k, (xy - wz) * k2, (xz + wy) * k2],
+        [(xy + wz) * k2, (ww - xx + yy - zz) * k, (yz - wx) * k2],
+        [(xz - wy) * k2, (yz + wx) * k2, (ww - xx - yy + zz) * k],
+    ]
+}
+
+/// Rescales the quaternion `q` (four components) to unit norm; a zero quaternion stays zero.
+#[inline(always)]
+pub fn normalize<T: Real>(q: &mut [T]) {
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    let ok = n.gt(T::splat(0.0));
+    let inv = T::splat(1.0) / n;
+    for v in &mut q[..4] {
+        *v = T::select(ok, *v * inv, *v);
+    }
+}
+
+/// Writes dx/dt of the 3D model `p` for state `x` (13 or 17 components, see the module docs)
+/// under commanded motor speeds `omega_cmd` [rad/s].
+#[inline(always)]
+pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
+    let cmd = omega_cmd.map(|w| w.max(p.omega_min).min(p.omega_max));
+    let omega: [T; 4] = if p.motor_lag {
+        let w = [x[13], x[14], x[15], x[16]];
+        for i in 0..4 {
+            dx[13 + i] = (cmd[i] - w[i]) / p.tau_m;
+        }
+        w
+    } else {
+        cmd
+    };
+    // Rotor forces and body moments.
+    let zero = T::splat(0.0);
+    let (mut thrust, mut tx, mut ty, mut tz) = (zero, zero, zero, zero);
+    for i in 0..4 {
+        let f = p.k_f * omega[i] * omega[i];
+        thrust = thrust + f;
+        tx = tx + p.rotors[i][1] * f;
+        ty = ty - p.rotors[i][0] * f;
+        tz = tz + p.k_m * SPIN[i] * omega[i] * omega[i];
+    }
+    let r = rotation(&[x[6], x[7], x[8], x[9]]);
+    let mut fb = [zero, zero, thrust];
+    if p.drag_on {
+        for j in 0..3 {
+            let vb = r[0][j] * x[3] + r[1][j] * x[4] + r[2][j] * x[5];
+            fb[j] = fb[j] - p.drag[j] * vb;
+        }
+    }
+    let acc: [T; 3] =
+        std::array::from_fn(|i| (r[i][0] * fb[0] + r[i][1] * fb[1] + r[i][2] * fb[2]) / p.mass);
+    let acc = [acc[0], acc[1], acc[2] - p.g];
+    dx[0] = x[3];
+    dx[1] = x[4];
+    dx[2] = x[5];
+    dx[3] = acc[0];
+    dx[4] = acc[1];
+    dx[5] = acc[2];
+    // Quaternion kinematics with norm stabilisation.
+    let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
+    let (wp, wq, wr) = (x[10], x[11], x[12]);
+    let err = qw * qw + qx * qx + qy * qy + qz * qz - 1.0;
+    dx[6] = (-qx * wp - qy * wq - qz * wr) * 0.5 - err * qw;
+    dx[7] = (qw * wp + qy * wr - qz * wq) * 0.5 - err * qx;
+    dx[8] = (qw * wq - qx * wr + qz * wp) * 0.5 - err * qy;
+    dx[9] = (qw * wr + qx * wq - qy * wp) * 0.5 - err * qz;
+    // Euler's equations, diagonal inertia.
+    let [ixx, iyy, izz] = p.inertia;
+    dx[10] = (tx - (izz - iyy) * wq * wr) / ixx;
+    dx[11] = (ty - (ixx - izz) * wp * wr) / iyy;
+    dx[12] = (tz - (iyy - ixx) * wp * wq) / izz;
+    if p.ground {
+        // Resting on the ground: the contact holds position, velocity and attitude.
+        let rest = T::and(T::and(x[2].le(zero), x[5].le(zero)), acc[2].le(zero));
+        if T::any(rest) {
+            for d in &mut dx[..13] {
+                *d = T::select(rest, zero, *d);
+            }
+        }
     }
 }
 
