@@ -461,8 +461,13 @@ pub(crate) fn integrate(
             let mut x = x.to_vec();
             // Each piece ends in a landing or a lift-off; the bound keeps even a chattering
             // controller finite.
+            // After a lift-off the vehicle flies: at the located root its free acceleration
+            // is zero to rounding, which must not count as resting again (a rising event
+            // from exactly zero would never fire, and the vehicle would stay down).
+            let mut lifted = false;
             for _ in 0..1000 {
-                let resting = x[zi] <= 0.0 && x[vzi] <= 0.0 && free_accel(t, &x) <= 0.0;
+                let resting =
+                    !lifted && x[zi] <= 0.0 && x[vzi] <= 0.0 && free_accel(t, &x) <= 0.0;
                 let sol = if resting {
                     ode45_events(&rest, &[t, t1], &x, opts, &liftoff)?
                 } else {
@@ -476,6 +481,7 @@ pub(crate) fn integrate(
                 if !ended || t >= t1 {
                     break;
                 }
+                lifted = resting;
                 if !resting {
                     // Touchdown: stop on the ground.
                     x[zi] = 0.0;
