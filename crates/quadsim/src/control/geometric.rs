@@ -109,7 +109,7 @@ impl Geometric {
             mass: self.mass,
             inertia: self.inertia,
             g: self.g,
-            k_f: self.k_f,
+            inv_k_f: 1.0 / self.k_f,
             to_thrusts: std::array::from_fn(|i| {
                 std::array::from_fn(|j| self.mixer.to_thrusts[(i, j)])
             }),
@@ -159,8 +159,8 @@ pub struct Se3<T> {
     pub inertia: [T; 3],
     /// Gravity [m/s²].
     pub g: T,
-    /// kF [N/(rad/s)²].
-    pub k_f: T,
+    /// 1/kF [(rad/s)²/N].
+    pub inv_k_f: T,
     /// The inverse mixer, row-major: [F1..F4] = M·[T, τx, τy, τz].
     pub to_thrusts: [[T; 4]; 4],
     /// Lowest motor speed [rad/s].
@@ -230,13 +230,15 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let tiny = T::splat(1e-12);
     let n = norm(f_des);
     let big = n.gt(tiny);
-    let b3_des: [T; 3] = std::array::from_fn(|i| T::select(big, f_des[i] / n, b3[i]));
+    let inv_n = T::splat(1.0) / n;
+    let b3_des: [T; 3] = std::array::from_fn(|i| T::select(big, f_des[i] * inv_n, b3[i]));
     let zero = T::splat(0.0);
     let b2_raw = cross(b3_des, [r.yaw_cos, r.yaw_sin, zero]);
     let n2 = norm(b2_raw);
     let big2 = n2.gt(tiny);
     let b1_cur = col(1);
-    let b2_des: [T; 3] = std::array::from_fn(|i| T::select(big2, b2_raw[i] / n2, b1_cur[i]));
+    let inv_n2 = T::splat(1.0) / n2;
+    let b2_des: [T; 3] = std::array::from_fn(|i| T::select(big2, b2_raw[i] * inv_n2, b1_cur[i]));
     let b1_des = cross(b2_des, b3_des);
     let rd = [b1_des, b2_des, b3_des]; // columns of R_des
                                        // S = R_desᵀ·R; e_R = ½·vee(S − Sᵀ) = ½·(S21 − S12, S02 − S20, S10 − S01).
@@ -258,7 +260,7 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
         let row = c.to_thrusts[i];
         let f = (row[0] * wrench[0] + row[1] * wrench[1] + row[2] * wrench[2] + row[3] * wrench[3])
             .max(zero);
-        (f / c.k_f).sqrt().max(c.omega_min).min(c.omega_max)
+        (f * c.inv_k_f).sqrt().max(c.omega_min).min(c.omega_max)
     });
     Command {
         thrust,

@@ -230,13 +230,14 @@ impl Quad3d {
     /// The parameters as [`Plant`] values.
     pub fn plant(&self) -> Plant<f64> {
         Plant {
-            mass: self.mass,
+            inv_mass: 1.0 / self.mass,
             inertia: self.inertia,
+            inv_inertia: self.inertia.map(|i| 1.0 / i),
             g: self.g,
             k_f: self.k_f,
             k_m: self.k_m,
             rotors: self.rotors,
-            tau_m: self.motor_lag.unwrap_or(1.0),
+            inv_tau_m: 1.0 / self.motor_lag.unwrap_or(1.0),
             omega_min: self.omega_range.0,
             omega_max: self.omega_range.1,
             drag: self.drag,
@@ -272,13 +273,15 @@ impl Quad3d {
 
 /// The model's numbers in a [`Real`] type: `f64` for one vehicle, [`crate::lanes::Lanes`] for
 /// many side by side (see [`Quad3d`] for their meaning and units). The flags are the model's
-/// structure, shared by all lanes.
+/// structure, shared by all lanes. Divisions are slow, so the model keeps reciprocals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plant<T> {
-    /// Mass [kg].
-    pub mass: T,
+    /// 1/mass [1/kg].
+    pub inv_mass: T,
     /// Diagonal inertia [kg·m²].
     pub inertia: [T; 3],
+    /// Its reciprocals [1/(kg·m²)].
+    pub inv_inertia: [T; 3],
     /// Gravity [m/s²].
     pub g: T,
     /// kF [N/(rad/s)²].
@@ -287,8 +290,8 @@ pub struct Plant<T> {
     pub k_m: T,
     /// Rotor positions (x, y) [m].
     pub rotors: [[T; 2]; 4],
-    /// Motor time constant [s] (used with `motor_lag`).
-    pub tau_m: T,
+    /// 1/(motor time constant) [1/s] (used with `motor_lag`).
+    pub inv_tau_m: T,
     /// Lowest motor speed [rad/s].
     pub omega_min: T,
     /// Highest motor speed [rad/s].
@@ -340,7 +343,7 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
     let omega: [T; 4] = if p.motor_lag {
         let w = [x[13], x[14], x[15], x[16]];
         for i in 0..4 {
-            dx[13 + i] = (cmd[i] - w[i]) / p.tau_m;
+            dx[13 + i] = (cmd[i] - w[i]) * p.inv_tau_m;
         }
         w
     } else {
@@ -365,7 +368,7 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
         }
     }
     let acc: [T; 3] =
-        std::array::from_fn(|i| (r[i][0] * fb[0] + r[i][1] * fb[1] + r[i][2] * fb[2]) / p.mass);
+        std::array::from_fn(|i| (r[i][0] * fb[0] + r[i][1] * fb[1] + r[i][2] * fb[2]) * p.inv_mass);
     let acc = [acc[0], acc[1], acc[2] - p.g];
     dx[0] = x[3];
     dx[1] = x[4];
@@ -383,9 +386,10 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
     dx[9] = (qw * wr + qx * wq - qy * wp) * 0.5 - err * qz;
     // Euler's equations, diagonal inertia.
     let [ixx, iyy, izz] = p.inertia;
-    dx[10] = (tx - (izz - iyy) * wq * wr) / ixx;
-    dx[11] = (ty - (ixx - izz) * wp * wr) / iyy;
-    dx[12] = (tz - (iyy - ixx) * wp * wq) / izz;
+    let [jx, jy, jz] = p.inv_inertia;
+    dx[10] = (tx - (izz - iyy) * wq * wr) * jx;
+    dx[11] = (ty - (ixx - izz) * wp * wr) * jy;
+    dx[12] = (tz - (iyy - ixx) * wp * wq) * jz;
     if p.ground {
         // Resting on the ground: the contact holds position, velocity and attitude.
         let rest = T::and(T::and(x[2].le(zero), x[5].le(zero)), acc[2].le(zero));

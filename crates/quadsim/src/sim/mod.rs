@@ -10,6 +10,7 @@
 //! Closed-loop flights (a controller tracking setpoints) are in [`closed_loop`] (1D),
 //! [`planar`] (2D) and [`flight3d`] (3D).
 
+pub mod batch;
 pub mod closed_loop;
 pub mod flight3d;
 pub mod planar;

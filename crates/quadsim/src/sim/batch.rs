@@ -1,0 +1,412 @@
+//! Many 3D flights side by side: SIMD lanes across flights.
+//!
+//! [`simulate_3d_batch`] flies flights that share their structure (see [`batchable`]) in groups
+//! of [`lanes`] at once, each flight in one lane of every number (see [`crate::lanes`]): the
+//! geometric controller at its fixed rate, the command held between ticks, forward Euler or
+//! RK4 steps in place, the projection after each step. It computes exactly what
+//! [`simulate_3d`](super::flight3d::simulate_3d) computes for each flight (the same operations
+//! in the same order, lane by lane, so bitwise the same rows), without building a trajectory:
+//! each recorded row goes to a callback. Nothing is allocated per step or per tick.
+//!
+//! The instruction set is chosen at run time: 8 lanes with AVX-512, 4 with AVX2, 4 with the
+//! x86-64 baseline (SSE2) or on other targets.
+
+use super::flight3d::Flight3d;
+use super::{check_timing, check_x0, euler_steps, Method, SimError};
+use crate::control::geometric::{command, Se3, Target};
+use crate::control::Timing;
+use crate::lanes::{flat, flat_mut, Lanes, Real};
+use crate::mission::Reference;
+use crate::model::quad3d::{deriv, normalize, Plant};
+
+/// Why flights cannot fly side by side.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BatchError {
+    /// The method is ode45 (adaptive steps differ per flight).
+    #[error("batched flights need a fixed-step method (euler or rk4), not ode45")]
+    Adaptive,
+    /// The controller runs inside the right-hand side.
+    #[error("batched flights need a controller at a fixed rate")]
+    Continuous,
+    /// Two flights differ in structure.
+    #[error("flight {0} differs from flight 1 in {1}")]
+    Differs(usize, &'static str),
+    /// A flight is invalid.
+    #[error("flight {0}: {1}")]
+    Invalid(usize, SimError),
+}
+
+/// The first structural difference between two flights that keeps them from sharing lanes:
+/// the controller rate, the reference's segment boundaries, motor dynamics, drag or ground.
+fn difference(a: &Flight3d, b: &Flight3d) -> Option<&'static str> {
+    if a.timing != b.timing {
+        Some("the controller rate")
+    } else if a.reference.boundaries() != b.reference.boundaries() {
+        Some("the reference's segment times")
+    } else if a.model.motor_lag.is_some() != b.model.motor_lag.is_some() {
+        Some("motor dynamics")
+    } else if (a.model.drag != [0.0; 3]) != (b.model.drag != [0.0; 3]) {
+        Some("drag (on or off)")
+    } else if a.model.ground != b.model.ground {
+        Some("ground contact")
+    } else {
+        None
+    }
+}
+
+/// Checks that `flights` can fly side by side with `method`: a fixed-step method, a controller
+/// at a fixed rate, and the same rate, segment times, motor dynamics, drag (on or off) and
+/// ground in every flight; each flight valid as [`simulate_3d`](super::flight3d::simulate_3d)
+/// checks it. Masses, inertias, gains, references, initial states and the like may differ.
+pub fn batchable(flights: &[Flight3d], method: &Method) -> Result<(), BatchError> {
+    if matches!(method, Method::Ode45(_)) {
+        return Err(BatchError::Adaptive);
+    }
+    method.validate().map_err(|e| BatchError::Invalid(1, e))?;
+    for (i, f) in flights.iter().enumerate() {
+        if f.timing == Timing::Continuous {
+            return Err(BatchError::Continuous);
+        }
+        let invalid = |e| BatchError::Invalid(i + 1, e);
+        f.reference
+            .validate()
+            .map_err(|e| invalid(SimError::from(e)))?;
+        check_x0(&f.model.columns(), &f.x0).map_err(invalid)?;
+        check_timing(&f.timing).map_err(invalid)?;
+        if let Some(what) = difference(&flights[0], f) {
+            return Err(BatchError::Differs(i + 1, what));
+        }
+    }
+    Ok(())
+}
+
+/// Which instructions the batch runner uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Width {
+    /// The widest this CPU has: AVX-512 (8 lanes), else AVX2 (4), else the baseline (4).
+    #[default]
+    Auto,
+    /// AVX2 when the CPU has it, else the baseline; 4 lanes.
+    Avx2,
+    /// The target's baseline instructions (SSE2 on x86-64); 4 lanes.
+    Baseline,
+}
+
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        return true;
+    }
+    false
+}
+
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return true;
+    }
+    false
+}
+
+/// The number of lanes the batch runner uses on this machine with [`Width::Auto`].
+pub fn lanes() -> usize {
+    if has_avx512() {
+        8
+    } else {
+        4
+    }
+}
+
+/// Flies `flights` (checked by [`batchable`]) with `method` and calls `row(i, t, x, u)` for
+/// every row [`simulate_3d`](super::flight3d::simulate_3d) would record for flight `i` (time,
+/// state, commanded motor speeds), in time order for each flight; flights of one group of
+/// lanes interleave. Returns per flight whether it flew to the end: `false` where a state
+/// turned non-finite (where `simulate_3d` returns a solver error); such a flight's rows stop
+/// before that state.
+pub fn simulate_3d_batch(
+    flights: &[Flight3d],
+    method: &Method,
+    row: impl FnMut(usize, f64, &[f64], &[f64; 4]),
+) -> Result<Vec<bool>, BatchError> {
+    simulate_3d_batch_in(Width::Auto, flights, method, row)
+}
+
+/// [`simulate_3d_batch`] with the instructions chosen by `width` (the results are the same
+/// with every width).
+pub fn simulate_3d_batch_in(
+    width: Width,
+    flights: &[Flight3d],
+    method: &Method,
+    mut row: impl FnMut(usize, f64, &[f64], &[f64; 4]),
+) -> Result<Vec<bool>, BatchError> {
+    batchable(flights, method)?;
+    let mut ok = vec![true; flights.len()];
+    let (n, avx512, avx2) = match width {
+        Width::Auto if has_avx512() => (8, true, false),
+        Width::Auto | Width::Avx2 => (4, false, has_avx2()),
+        Width::Baseline => (4, false, false),
+    };
+    for (k, group) in flights.chunks(n).enumerate() {
+        let first = k * n;
+        let mut emit = |lane: usize, t: f64, x: &[f64], u: &[f64; 4]| row(first + lane, t, x, u);
+        let done = &mut ok[first..first + group.len()];
+        #[cfg(target_arch = "x86_64")]
+        if avx512 {
+            // SAFETY: AVX-512F was detected on this CPU (`has_avx512`).
+            #[allow(unsafe_code)]
+            unsafe {
+                group_avx512(group, method, &mut emit, done)
+            };
+            continue;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: AVX2 was detected on this CPU (`has_avx2`).
+            #[allow(unsafe_code)]
+            unsafe {
+                group_avx2(group, method, &mut emit, done)
+            };
+            continue;
+        }
+        let _ = (avx512, avx2);
+        fly_group::<4>(group, method, &mut emit, done);
+    }
+    Ok(ok)
+}
+
+type Emit<'a> = dyn FnMut(usize, f64, &[f64], &[f64; 4]) + 'a;
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx512f")]
+unsafe fn group_avx512(g: &[Flight3d], m: &Method, emit: &mut Emit<'_>, ok: &mut [bool]) {
+    fly_group::<8>(g, m, emit, ok)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx2")]
+unsafe fn group_avx2(g: &[Flight3d], m: &Method, emit: &mut Emit<'_>, ok: &mut [bool]) {
+    fly_group::<4>(g, m, emit, ok)
+}
+
+/// Lane `i` of each flight's value `f`; lanes past the group repeat its last flight.
+#[inline(always)]
+fn gather<const N: usize, S>(items: &[S], f: impl Fn(&S) -> f64) -> Lanes<N> {
+    Lanes::from_fn(|i| f(&items[i.min(items.len() - 1)]))
+}
+
+/// The reference the controller of a flight sees at `t` in segment `seg` (a waypoint's hold is
+/// its segment's; as in `simulate_3d`).
+fn target_at(r: &Reference, bounds: &[f64], seg: usize, t: f64) -> crate::control::FlatOutput {
+    match r {
+        Reference::Waypoints(_) => r.at(0.5 * (bounds[seg] + bounds[seg + 1])),
+        _ => r.at(t),
+    }
+}
+
+/// Up to N flights, one per lane, with the state dimension fixed at compile time (so that
+/// each loop over the state unrolls into whole-vector operations).
+#[inline(always)]
+fn fly_group<const N: usize>(
+    flights: &[Flight3d],
+    method: &Method,
+    emit: &mut Emit<'_>,
+    ok: &mut [bool],
+) {
+    if flights[0].model.dim() == 17 {
+        fly::<N, 17>(flights, method, emit, ok)
+    } else {
+        fly::<N, 13>(flights, method, emit, ok)
+    }
+}
+
+/// Up to N flights of state dimension D, one per lane.
+#[inline(always)]
+fn fly<const N: usize, const D: usize>(
+    flights: &[Flight3d],
+    method: &Method,
+    emit: &mut Emit<'_>,
+    ok: &mut [bool],
+) {
+    let count = flights.len();
+    let plants: Vec<Plant<f64>> = flights.iter().map(|f| f.model.plant()).collect();
+    let ctrls: Vec<Se3<f64>> = flights.iter().map(|f| f.controller.se3()).collect();
+    let p0 = plants[0];
+    let plant: Plant<Lanes<N>> = Plant {
+        inv_mass: gather(&plants, |p| p.inv_mass),
+        inertia: std::array::from_fn(|j| gather(&plants, |p| p.inertia[j])),
+        inv_inertia: std::array::from_fn(|j| gather(&plants, |p| p.inv_inertia[j])),
+        g: gather(&plants, |p| p.g),
+        k_f: gather(&plants, |p| p.k_f),
+        k_m: gather(&plants, |p| p.k_m),
+        rotors: std::array::from_fn(|i| {
+            std::array::from_fn(|j| gather(&plants, |p| p.rotors[i][j]))
+        }),
+        inv_tau_m: gather(&plants, |p| p.inv_tau_m),
+        omega_min: gather(&plants, |p| p.omega_min),
+        omega_max: gather(&plants, |p| p.omega_max),
+        drag: std::array::from_fn(|j| gather(&plants, |p| p.drag[j])),
+        motor_lag: p0.motor_lag,
+        drag_on: p0.drag_on,
+        ground: p0.ground,
+    };
+    let ctrl: Se3<Lanes<N>> = Se3 {
+        kp_pos: std::array::from_fn(|j| gather(&ctrls, |c| c.kp_pos[j])),
+        kd_pos: std::array::from_fn(|j| gather(&ctrls, |c| c.kd_pos[j])),
+        kp_att: gather(&ctrls, |c| c.kp_att),
+        kd_att: gather(&ctrls, |c| c.kd_att),
+        mass: gather(&ctrls, |c| c.mass),
+        inertia: std::array::from_fn(|j| gather(&ctrls, |c| c.inertia[j])),
+        g: gather(&ctrls, |c| c.g),
+        inv_k_f: gather(&ctrls, |c| c.inv_k_f),
+        to_thrusts: std::array::from_fn(|i| {
+            std::array::from_fn(|j| gather(&ctrls, |c| c.to_thrusts[i][j]))
+        }),
+        omega_min: gather(&ctrls, |c| c.omega_min),
+        omega_max: gather(&ctrls, |c| c.omega_max),
+    };
+    let mut x: [Lanes<N>; D] = std::array::from_fn(|j| gather(flights, |f| f.x0[j]));
+    let same_reference = flights.iter().all(|f| f.reference == flights[0].reference);
+    let bounds = flights[0].reference.boundaries();
+    let Timing::Periodic { rate_hz } = flights[0].timing else {
+        unreachable!("batchable() admits periodic controllers only")
+    };
+    let (h_max, euler) = match method {
+        Method::Euler { dt } => (*dt, true),
+        Method::Rk4 { dt } => (*dt, false),
+        Method::Ode45(_) => unreachable!("batchable() admits fixed steps only"),
+    };
+    let zero = Lanes::<N>::splat(0.0);
+    // The targets of all lanes at time t of segment seg (one evaluation when the flights
+    // share their reference).
+    let targets = |seg: usize, t: f64| -> Target<Lanes<N>> {
+        let mut fl = [crate::control::FlatOutput::default(); N];
+        let mut sc = [(0.0, 0.0); N];
+        let m = if same_reference { 1 } else { count };
+        for lane in 0..m {
+            fl[lane] = target_at(&flights[lane].reference, &bounds, seg, t);
+            sc[lane] = fl[lane].yaw.sin_cos();
+        }
+        let fl = &fl[..m];
+        let sc = &sc[..m];
+        Target {
+            pos: std::array::from_fn(|j| gather(fl, |r| r.pos[j])),
+            vel: std::array::from_fn(|j| gather(fl, |r| r.vel[j])),
+            acc: std::array::from_fn(|j| gather(fl, |r| r.acc[j])),
+            yaw_cos: gather(sc, |v| v.1),
+            yaw_sin: gather(sc, |v| v.0),
+            yaw_rate: gather(fl, |r| r.yaw_rate),
+        }
+    };
+    let mut live = [false; N];
+    live[..count].fill(true);
+    let mut record = |live: &[bool; N], t: f64, x: &[Lanes<N>; D], u: &[Lanes<N>; 4]| {
+        for (lane, &l) in live.iter().enumerate() {
+            if l {
+                let row: [f64; D] = std::array::from_fn(|j| x[j].0[lane]);
+                emit(lane, t, &row, &u.map(|v| v.0[lane]));
+            }
+        }
+    };
+    /// y = x + a·k, element by element.
+    #[inline(always)]
+    fn axpy<const N: usize>(y: &mut [Lanes<N>], x: &[Lanes<N>], a: f64, k: &[Lanes<N>]) {
+        let (x, k) = (flat(x), flat(k));
+        for (i, yi) in flat_mut(y).iter_mut().enumerate() {
+            *yi = x[i] + a * k[i];
+        }
+    }
+    // (A function, not a closure: a closure would be compiled without the caller's target
+    // features.)
+    #[inline(always)]
+    fn rhs<const N: usize, const D: usize>(
+        p: &Plant<Lanes<N>>,
+        s: &[Lanes<N>; D],
+        u: &[Lanes<N>; 4],
+        ds: &mut [Lanes<N>; D],
+    ) {
+        deriv(p, s, u, ds);
+    }
+    let (mut k1, mut k2, mut k3, mut k4, mut ys) =
+        ([zero; D], [zero; D], [zero; D], [zero; D], [zero; D]);
+    let nseg = bounds.len() - 1;
+    let mut recorded_any = false;
+    for seg in 0..nseg {
+        let (start, end) = (bounds[seg], bounds[seg + 1]);
+        let ticks = euler_steps(end - start, 1.0 / rate_hz);
+        let dt = (end - start) / ticks as f64;
+        let waypoints = matches!(flights[0].reference, Reference::Waypoints(_)) && same_reference;
+        let mut target = targets(seg, start);
+        let mut t = start;
+        for k in 0..ticks {
+            if k > 0 && !waypoints {
+                target = targets(seg, t);
+            }
+            let u = command(&ctrl, &x, &target).omega;
+            if !recorded_any || k > 0 {
+                record(&live, t, &x, &u);
+                recorded_any = true;
+            }
+            let t1 = if k + 1 == ticks {
+                end
+            } else {
+                start + (k + 1) as f64 * dt
+            };
+            let steps = euler_steps(t1 - t, h_max);
+            let h = (t1 - t) / steps as f64;
+            for _ in 0..steps {
+                if euler {
+                    rhs(&plant, &x, &u, &mut k1);
+                    for (xi, ki) in flat_mut(&mut x).iter_mut().zip(flat(&k1)) {
+                        *xi += h * ki;
+                    }
+                } else {
+                    // The arithmetic of `quadsim_ode::rk4_step`, lane by lane.
+                    let half = 0.5 * h;
+                    rhs(&plant, &x, &u, &mut k1);
+                    axpy(&mut ys, &x, half, &k1);
+                    rhs(&plant, &ys, &u, &mut k2);
+                    axpy(&mut ys, &x, half, &k2);
+                    rhs(&plant, &ys, &u, &mut k3);
+                    axpy(&mut ys, &x, h, &k3);
+                    rhs(&plant, &ys, &u, &mut k4);
+                    let sixth = h / 6.0;
+                    let (a, b, c, d) = (flat(&k1), flat(&k2), flat(&k3), flat(&k4));
+                    for (i, xi) in flat_mut(&mut x).iter_mut().enumerate() {
+                        *xi += sixth * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
+                    }
+                }
+                // The projection of fixed-step methods (`closed_loop::project`).
+                if plant.ground {
+                    let below = zero.gt(x[2]);
+                    if <Lanes<N> as Real>::any(below) {
+                        for i in [2, 3, 4, 5, 10, 11, 12] {
+                            x[i] = Real::select(below, zero, x[i]);
+                        }
+                    }
+                }
+                normalize(&mut x[6..10]);
+            }
+            // A flight whose state is no longer finite has failed (its derivative was not).
+            let mut bad = [false; N];
+            for v in &x {
+                for (b, c) in bad.iter_mut().zip(v.0) {
+                    *b |= !c.is_finite();
+                }
+            }
+            for lane in 0..count {
+                if live[lane] && bad[lane] {
+                    live[lane] = false;
+                    ok[lane] = false;
+                }
+            }
+            t = t1;
+        }
+        if seg + 1 == nseg {
+            let target = targets(seg, end);
+            let u = command(&ctrl, &x, &target).omega;
+            record(&live, end, &x, &u);
+        }
+    }
+}
