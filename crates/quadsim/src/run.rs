@@ -142,18 +142,9 @@ pub fn simulate_scenario(s: &Scenario) -> Result<Trajectory, RunError> {
                 &s.method,
             )?
         }
-        (ModelKind::Quad3d, ControllerChoice::Geometric(gains), MissionChoice::Reference(r)) => {
-            let model = model3d(s);
-            simulate_3d(
-                &Flight3d {
-                    controller: Geometric::new(v, &model, *gains),
-                    model,
-                    timing: s.timing,
-                    reference: r.clone(),
-                    x0: s.x0.clone(),
-                },
-                &s.method,
-            )?
+        (ModelKind::Quad3d, ControllerChoice::Geometric(_), MissionChoice::Reference(_)) => {
+            let flight = flight_3d(s).expect("a 3D geometric scenario is a closed-loop 3D flight");
+            simulate_3d(&flight, &s.method)?
         }
         _ => {
             return Err(RunError::Unsupported(
@@ -162,6 +153,24 @@ pub fn simulate_scenario(s: &Scenario) -> Result<Trajectory, RunError> {
         }
     };
     Ok(traj)
+}
+
+/// The closed-loop 3D flight of a scenario with the 3D model, the geometric controller and a
+/// reference; `None` for any other scenario.
+pub fn flight_3d(s: &Scenario) -> Option<Flight3d> {
+    match (&s.kind, &s.controller, &s.mission) {
+        (ModelKind::Quad3d, ControllerChoice::Geometric(gains), MissionChoice::Reference(r)) => {
+            let model = model3d(s);
+            Some(Flight3d {
+                controller: Geometric::new(&s.vehicle, &model, *gains),
+                model,
+                timing: s.timing,
+                reference: r.clone(),
+                x0: s.x0.clone(),
+            })
+        }
+        _ => None,
+    }
 }
 
 fn model3d(s: &Scenario) -> Quad3d {

@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use crate::model::Quad3d;
+use crate::model::quad3d::rotation;
 use crate::run::simulate_scenario;
 use crate::scenario::{
     from_table, ControllerChoice, MissionChoice, ModelKind, Scenario, ScenarioError,
@@ -369,89 +369,200 @@ fn position(kind: ModelKind, x: &[f64]) -> [f64; 3] {
 
 /// The metrics of a flight.
 pub fn metrics(s: &Scenario, tr: &Trajectory) -> Metrics {
-    let n = tr.len();
-    let nan = f64::NAN;
-    if n == 0 || tr.x.iter().any(|v| !v.is_finite()) {
-        return Metrics {
-            final_error: nan,
-            rms_error: nan,
-            max_tilt_deg: nan,
-            saturation_time: nan,
-            settling_time: nan,
-            crashed: true,
-        };
-    }
-    let dist = |i: usize| -> Option<f64> {
-        let p = position(s.kind, tr.row(i));
-        let r = reference_pos(s, tr.t[i])?;
-        // 1D and 2D compare only the coordinates they have.
-        let d: f64 = match s.kind {
-            ModelKind::Quad1d => (p[2] - r[2]).powi(2),
-            ModelKind::Quad2d => (p[1] - r[1]).powi(2) + (p[2] - r[2]).powi(2),
-            ModelKind::Quad3d => (0..3).map(|k| (p[k] - r[k]).powi(2)).sum(),
-        };
-        Some(d.sqrt())
-    };
-    let closed = !matches!(s.controller, ControllerChoice::None);
-    let (mut sum, mut settle) = (0.0, 0.0);
-    let mut tilt = 0.0f64;
-    let mut sat = 0.0;
-    let (lo, hi) = (s.vehicle.omega_min, s.vehicle.omega_max);
-    let thrust_max = 4.0 * s.vehicle.motor_thrust(hi);
-    let motor_max = s.vehicle.motor_thrust(hi);
+    let mut acc = MetricsAcc::new(s);
     let k = tr.input_columns.len();
-    for i in 0..n {
-        let x = tr.row(i);
-        if let Some(d) = dist(i) {
-            let w = if i + 1 < n {
-                tr.t[i + 1] - tr.t[i]
-            } else {
-                0.0
-            };
-            sum += d * d * w;
-            if d > 0.05 {
-                settle = tr.t[i];
+    for i in 0..tr.len() {
+        acc.push(tr.t[i], tr.row(i), &tr.u[i * k..(i + 1) * k]);
+    }
+    acc.finish()
+}
+
+/// The metrics of a flight, accumulated row by row (the rows of its trajectory, in time
+/// order), so that batched flights need no trajectory.
+#[derive(Debug, Clone)]
+pub struct MetricsAcc<'a> {
+    s: &'a Scenario,
+    rows: usize,
+    first_t: f64,
+    /// The last row: time, distance to the reference, a command at its limit.
+    last: (f64, Option<f64>, bool),
+    sum: f64,
+    settle: f64,
+    tilt: f64,
+    /// Lowest vertical component of the body z axis so far (3D).
+    lowest_cos: f64,
+    sat: f64,
+    finite: bool,
+}
+
+impl<'a> MetricsAcc<'a> {
+    /// No rows yet, for a flight of scenario `s`.
+    pub fn new(s: &'a Scenario) -> Self {
+        MetricsAcc {
+            s,
+            rows: 0,
+            first_t: 0.0,
+            last: (0.0, None, false),
+            sum: 0.0,
+            settle: 0.0,
+            tilt: 0.0,
+            lowest_cos: 1.0,
+            sat: 0.0,
+            finite: true,
+        }
+    }
+
+    /// Adds the row at time `t`: state `x`, recorded inputs `u` (empty open loop).
+    pub fn push(&mut self, t: f64, x: &[f64], u: &[f64]) {
+        let s = self.s;
+        self.finite &= x.iter().all(|v| v.is_finite());
+        if self.rows == 0 {
+            self.first_t = t;
+        } else {
+            // The previous row holds until this one.
+            let (t0, d0, limit0) = self.last;
+            if let Some(d) = d0 {
+                self.sum += d * d * (t - t0);
+            }
+            if limit0 {
+                self.sat += t - t0;
             }
         }
-        tilt = tilt.max(match s.kind {
-            ModelKind::Quad1d => 0.0,
-            ModelKind::Quad2d => x[2].abs().to_degrees(),
-            ModelKind::Quad3d => {
-                let r = Quad3d::rotation(x);
-                r[(2, 2)].clamp(-1.0, 1.0).acos().to_degrees()
-            }
+        let p = position(s.kind, x);
+        let d = reference_pos(s, t).map(|r| {
+            // 1D and 2D compare only the coordinates they have.
+            let d: f64 = match s.kind {
+                ModelKind::Quad1d => (p[2] - r[2]).powi(2),
+                ModelKind::Quad2d => (p[1] - r[1]).powi(2) + (p[2] - r[2]).powi(2),
+                ModelKind::Quad3d => (0..3).map(|k| (p[k] - r[k]).powi(2)).sum(),
+            };
+            d.sqrt()
         });
-        if k > 0 && i + 1 < n {
-            let u = &tr.u[i * k..(i + 1) * k];
-            let at_limit = match s.kind {
+        if d.is_some_and(|d| d > 0.05) {
+            self.settle = t;
+        }
+        match s.kind {
+            ModelKind::Quad1d => {}
+            ModelKind::Quad2d => self.tilt = self.tilt.max(x[2].abs().to_degrees()),
+            // The tilt is acos of the body z axis' vertical component, which falls as the
+            // tilt grows: keep the lowest (one acos per flight, not per row).
+            ModelKind::Quad3d => {
+                let c = rotation(&[x[6], x[7], x[8], x[9]])[2][2].clamp(-1.0, 1.0);
+                self.lowest_cos = self.lowest_cos.min(c);
+            }
+        }
+        let (lo, hi) = (s.vehicle.omega_min, s.vehicle.omega_max);
+        let limit = !u.is_empty()
+            && match s.kind {
                 ModelKind::Quad3d => u.iter().any(|w| *w >= hi * (1.0 - 1e-12) || *w <= lo),
-                ModelKind::Quad1d => u[0] >= thrust_max * (1.0 - 1e-12) || u[0] <= 0.0,
+                ModelKind::Quad1d => {
+                    u[0] >= 4.0 * s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || u[0] <= 0.0
+                }
                 ModelKind::Quad2d => u
                     .iter()
-                    .any(|f| *f >= motor_max * (1.0 - 1e-12) || *f <= 0.0),
+                    .any(|f| *f >= s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || *f <= 0.0),
             };
-            if at_limit {
-                sat += tr.t[i + 1] - tr.t[i];
+        self.last = (t, d, limit);
+        self.rows += 1;
+    }
+
+    /// The metrics of the rows pushed.
+    pub fn finish(&self) -> Metrics {
+        let s = self.s;
+        let nan = f64::NAN;
+        if self.rows == 0 || !self.finite {
+            return Metrics::failed();
+        }
+        let closed = !matches!(s.controller, ControllerChoice::None);
+        let duration = self.last.0 - self.first_t;
+        let tilt = match s.kind {
+            ModelKind::Quad3d => self.lowest_cos.acos().to_degrees(),
+            _ => self.tilt,
+        };
+        Metrics {
+            final_error: if closed {
+                self.last.1.unwrap_or(nan)
+            } else {
+                nan
+            },
+            rms_error: if closed && duration > 0.0 {
+                (self.sum / duration).sqrt()
+            } else {
+                nan
+            },
+            max_tilt_deg: tilt,
+            saturation_time: self.sat,
+            settling_time: if closed { self.settle } else { nan },
+            crashed: tilt > 90.0,
+        }
+    }
+}
+
+impl Metrics {
+    /// The metrics of a flight that failed: all NaN, crashed.
+    pub fn failed() -> Metrics {
+        Metrics {
+            final_error: f64::NAN,
+            rms_error: f64::NAN,
+            max_tilt_deg: f64::NAN,
+            saturation_time: f64::NAN,
+            settling_time: f64::NAN,
+            crashed: true,
+        }
+    }
+}
+
+/// The metrics of samples `first..first + scenarios.len()` (the CSV of the whole trajectory for
+/// samples below `keep`). Closed-loop 3D flights that can share SIMD lanes fly together
+/// (`sim::batch`, bitwise the same rows as one by one); the others, and kept samples, one by
+/// one.
+fn run_samples(
+    scenarios: &[Result<Scenario, ScenarioError>],
+    first: usize,
+    keep: usize,
+) -> Vec<(Metrics, Option<String>)> {
+    let one = |s: &Result<Scenario, ScenarioError>, i: usize| match s {
+        Ok(s) => match simulate_scenario(s) {
+            Ok(tr) => (
+                metrics(s, &tr),
+                (i < keep).then(|| crate::report::csv::to_csv(&tr)),
+            ),
+            Err(_) => (Metrics::failed(), None),
+        },
+        Err(_) => (Metrics::failed(), None),
+    };
+    let batch: Option<(Vec<&Scenario>, Vec<crate::sim::flight3d::Flight3d>)> = (first >= keep)
+        .then(|| {
+            scenarios
+                .iter()
+                .map(|s| {
+                    let s = s.as_ref().ok()?;
+                    Some((s, crate::run::flight_3d(s)?))
+                })
+                .collect::<Option<Vec<_>>>()
+        })
+        .flatten()
+        .map(|v| v.into_iter().unzip());
+    if let Some((ss, flights)) = batch {
+        let method = &ss[0].method;
+        if ss.iter().all(|s| s.method == *method) {
+            let mut accs: Vec<MetricsAcc> = ss.iter().map(|s| MetricsAcc::new(s)).collect();
+            if let Ok(ok) = crate::sim::batch::simulate_3d_batch(&flights, method, |i, t, x, u| {
+                accs[i].push(t, x, u)
+            }) {
+                return accs
+                    .iter()
+                    .zip(ok)
+                    .map(|(a, ok)| (if ok { a.finish() } else { Metrics::failed() }, None))
+                    .collect();
             }
         }
     }
-    let duration = tr.t[n - 1] - tr.t[0];
-    Metrics {
-        final_error: if closed {
-            dist(n - 1).unwrap_or(nan)
-        } else {
-            nan
-        },
-        rms_error: if closed && duration > 0.0 {
-            (sum / duration).sqrt()
-        } else {
-            nan
-        },
-        max_tilt_deg: tilt,
-        saturation_time: sat,
-        settling_time: if closed { settle } else { nan },
-        crashed: tilt > 90.0,
-    }
+    scenarios
+        .iter()
+        .enumerate()
+        .map(|(k, s)| one(s, first + k))
+        .collect()
 }
 
 /// How to run a sweep.
@@ -576,39 +687,24 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     let mut start = first;
     while start < last {
         let end = (start + batch).min(last);
+        // Groups of 64 samples: enough for whole groups of SIMD lanes, small enough to
+        // spread over the threads and to move the progress bar.
         let rows: Vec<(Vec<f64>, Metrics, Option<String>)> = pool.install(|| {
             (start..end)
+                .step_by(64)
+                .collect::<Vec<_>>()
                 .into_par_iter()
-                .map(|i| {
-                    let values = sweep.values(seed, i as u64);
-                    let result = sweep
-                        .scenario(&values)
-                        .map_err(anyhow::Error::from)
-                        .and_then(|s| {
-                            simulate_scenario(&s)
-                                .map(|tr| (s, tr))
-                                .map_err(anyhow::Error::from)
-                        });
-                    let r = match result {
-                        Ok((s, tr)) => {
-                            let keep = (i < opts.keep).then(|| crate::report::csv::to_csv(&tr));
-                            (values, metrics(&s, &tr), keep)
-                        }
-                        Err(_) => (
-                            values,
-                            Metrics {
-                                final_error: f64::NAN,
-                                rms_error: f64::NAN,
-                                max_tilt_deg: f64::NAN,
-                                saturation_time: f64::NAN,
-                                settling_time: f64::NAN,
-                                crashed: true,
-                            },
-                            None,
-                        ),
-                    };
-                    bar.inc(1);
-                    r
+                .flat_map_iter(|g| {
+                    let ids = g..(g + 64).min(end);
+                    let values: Vec<Vec<f64>> =
+                        ids.clone().map(|i| sweep.values(seed, i as u64)).collect();
+                    let scenarios: Vec<_> = values.iter().map(|v| sweep.scenario(v)).collect();
+                    let out = run_samples(&scenarios, g, opts.keep);
+                    bar.inc(ids.len() as u64);
+                    values
+                        .into_iter()
+                        .zip(out)
+                        .map(|(v, (m, keep))| (v, m, keep))
                 })
                 .collect()
         });

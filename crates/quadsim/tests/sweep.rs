@@ -238,3 +238,56 @@ fn shards_merge_into_the_unsharded_summary() {
     let o = quadsim(&["sweep", &f, "--shard", "5/4"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+/// 3D flights fly in SIMD lanes unless their trajectories are kept; the summary must not
+/// depend on that, on how the samples fall into groups of lanes (shards of odd sizes), or on
+/// the thread count.
+#[test]
+fn batched_3d_flights_give_the_one_by_one_summary() {
+    let tmp = TempDir::new("sweep-3d");
+    let f = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/sweep_mass_tilt_3d.toml"
+    );
+    let n = "37";
+    let run = |dir: &str, extra: &[&str]| -> Vec<u8> {
+        let out = tmp.0.join(dir);
+        let mut args = vec!["sweep", f, "--samples", n, "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = quadsim(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        fs::read(out.join("sweep_mass_tilt_3d_summary.csv")).unwrap()
+    };
+    let batched = run("batched", &["--jobs", "2"]);
+    let alone = run("alone", &["--keep", n, "--jobs", "1"]);
+    assert_eq!(batched, alone, "batched and one-by-one summaries differ");
+    let rows = summary(&tmp.0.join("batched"), "sweep_mass_tilt_3d");
+    assert_eq!(rows.len(), 37);
+    // The flights do differ (mass and tilt vary), and the controller recovers every one.
+    let finals: Vec<f64> = rows.iter().map(|r| r[3]).collect();
+    assert!(finals.iter().any(|&v| v != finals[0]));
+    assert!(rows.iter().all(|r| r[8] == 0.0 && r[3] < 0.05), "{rows:?}");
+    let parts = tmp.0.join("parts");
+    let mut shards = Vec::new();
+    for k in 1..=3 {
+        let spec = format!("{k}/3");
+        let o = quadsim(&[
+            "sweep",
+            f,
+            "--samples",
+            n,
+            "--shard",
+            &spec,
+            "--out",
+            parts.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        shards.push(parts.join(format!("sweep_mass_tilt_3d_summary.shard{k}of3.csv")));
+    }
+    let merged = tmp.0.join("merged.csv");
+    let mut args = vec!["sweep", "merge", merged.to_str().unwrap()];
+    args.extend(shards.iter().map(|p| p.to_str().unwrap()));
+    let o = quadsim(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(fs::read(&merged).unwrap(), batched, "merged shards differ");
+}
