@@ -40,6 +40,7 @@ use quadsim::control::{Geometric, GeometricGains, Timing};
 use quadsim::mission::{Reference, Waypoint};
 use quadsim::model::{Ground, Layout, Quad1d, Quad3d, Thrusts, Vehicle, G};
 use quadsim::ode::{ode45, AbsTol, Ode45Options};
+use quadsim::sim::batch::{lanes, simulate_3d_batch};
 use quadsim::sim::flight3d::{simulate_3d, Flight3d};
 use quadsim::sim::Method;
 
@@ -218,6 +219,31 @@ fn batch(repeat: usize) -> Result<Report, String> {
             .map(|t| t.function_evaluations)
             .map_err(|e| format!("batch: {e}"))
     };
+    // The same flights side by side in SIMD lanes (`sim::batch`), in chunks of 64 flights per
+    // rayon task; the sum of the final heights checks that both paths fly the same flights.
+    let flights: Vec<Flight3d> = (0..BATCH_M)
+        .map(|i| {
+            let mut f = base.clone();
+            let s = i as f64;
+            f.x0[0] = 0.1 * (0.37 * s).sin();
+            f.x0[1] = 0.1 * (0.53 * s).cos();
+            f.x0[2] = 1.0 + 0.1 * (0.71 * s).sin();
+            f
+        })
+        .collect();
+    let lanes_chunk = |chunk: &[Flight3d]| -> Result<f64, String> {
+        let mut z = vec![0.0; chunk.len()];
+        simulate_3d_batch(chunk, &method, |i, _t, x, _u| z[i] = x[2])
+            .map_err(|e| format!("batch: {e}"))?;
+        Ok(z.iter().sum())
+    };
+    let last_z = |i: usize| -> Result<f64, String> {
+        let mut f = base.clone();
+        f.x0.clone_from(&flights[i].x0);
+        simulate_3d(&f, &method)
+            .map_err(|e| format!("batch: {e}"))
+            .map(|t| t.last().map_or(f64::NAN, |(_, x)| x[2]))
+    };
     let steps_per_flight = (BATCH_TF / BATCH_DT).round() as usize;
     let total_steps = (BATCH_M * steps_per_flight) as f64;
     // The single-thread batch runs on the worker of a one-thread pool, so that it runs on the
@@ -233,6 +259,18 @@ fn batch(repeat: usize) -> Result<Report, String> {
             .map(fly)
             .sum::<Result<usize, String>>()
     };
+    let chunked = |c: &[Flight3d]| {
+        c.chunks(64)
+            .map(lanes_chunk)
+            .collect::<Result<Vec<f64>, String>>()
+    };
+    let single_lanes = || pool1.install(|| chunked(&flights));
+    let all_lanes = || {
+        flights
+            .par_chunks(64)
+            .map(lanes_chunk)
+            .collect::<Result<Vec<f64>, String>>()
+    };
     // Warm-up, then single-thread and all-core batches alternate, so that a slow spell of the
     // machine hits both and the efficiency compares like with like.
     let evals1 = single()?;
@@ -240,7 +278,19 @@ fn batch(repeat: usize) -> Result<Report, String> {
     if evals1 != evals_all {
         return Err(format!("batch: {evals1} vs {evals_all} evaluations"));
     }
-    let (mut t1, mut t_all) = (Vec::new(), Vec::new());
+    let z_lanes: f64 = all_lanes()?.iter().sum();
+    let z_scalar: f64 = (0..BATCH_M)
+        .map(last_z)
+        .collect::<Result<Vec<f64>, String>>()?
+        .chunks(64)
+        .map(|c| c.iter().sum::<f64>())
+        .sum();
+    if z_lanes.to_bits() != z_scalar.to_bits() || single_lanes()?.iter().sum::<f64>() != z_lanes {
+        return Err(format!(
+            "batch: lanes end at {z_lanes}, one by one at {z_scalar}"
+        ));
+    }
+    let (mut t1, mut t_all, mut l1, mut l_all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeat {
         let start = Instant::now();
         std::hint::black_box(single()?);
@@ -248,21 +298,35 @@ fn batch(repeat: usize) -> Result<Report, String> {
         let start = Instant::now();
         std::hint::black_box(all()?);
         t_all.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        std::hint::black_box(single_lanes()?);
+        l1.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        std::hint::black_box(all_lanes()?);
+        l_all.push(start.elapsed().as_secs_f64());
     }
     let (single_s, all_s) = (median(&mut t1), median(&mut t_all));
+    let (lanes1_s, lanes_all_s) = (median(&mut l1), median(&mut l_all));
     let threads = rayon::current_num_threads();
     let rate1 = total_steps / single_s;
     let rate_all = total_steps / all_s;
+    let lrate1 = total_steps / lanes1_s;
+    let lrate_all = total_steps / lanes_all_s;
     Ok(Report {
-        median_s: all_s,
+        median_s: lanes_all_s,
         evals: evals_all as f64,
         end_error: f64::NAN,
         steps: total_steps,
         extra: format!(
-            ",\"flights\":{BATCH_M},\"threads\":{threads},\"single_s\":{single_s:e},\
-             \"steps_per_s_single\":{rate1:e},\"steps_per_s_all\":{rate_all:e},\
-             \"parallel_efficiency\":{:.4}",
-            rate_all / (threads as f64 * rate1)
+            ",\"flights\":{BATCH_M},\"threads\":{threads},\"lanes\":{},\
+             \"scalar_single_s\":{single_s:e},\"scalar_all_s\":{all_s:e},\
+             \"scalar_steps_per_s_single\":{rate1:e},\"scalar_steps_per_s_all\":{rate_all:e},\
+             \"scalar_parallel_efficiency\":{:.4},\
+             \"single_s\":{lanes1_s:e},\"steps_per_s_single\":{lrate1:e},\
+             \"steps_per_s_all\":{lrate_all:e},\"parallel_efficiency\":{:.4}",
+            lanes(),
+            rate_all / (threads as f64 * rate1),
+            lrate_all / (threads as f64 * lrate1),
         ),
     })
 }
