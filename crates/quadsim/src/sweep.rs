@@ -794,39 +794,35 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     })
 }
 
-/// The summary CSV as a MAT-file: `summary` (samples × columns, doubles), `columns` (the CSV
-/// header) and `seed`.
+/// The summary CSV as a MAT-file: `columns` (the CSV header), `seed` and `summary` (samples ×
+/// columns, doubles). The matrix is streamed a column at a time, one pass over the CSV per
+/// column: memory is one column, not the whole summary.
 fn write_summary_mat(csv: &Path, mat: &Path, seed: u64) -> Result<(), anyhow::Error> {
     use std::io::BufRead;
-    // Read line by line straight into columns: memory is one double per cell (plus the bytes
-    // of the MAT-file being built), not the CSV text or a vector per row.
-    let mut lines = std::io::BufReader::new(std::fs::File::open(csv)?).lines();
-    let header = lines.next().transpose()?.unwrap_or_default();
+    let lines =
+        || -> std::io::Result<_> { Ok(std::io::BufReader::new(std::fs::File::open(csv)?).lines()) };
+    let mut first = lines()?;
+    let header = first.next().transpose()?.unwrap_or_default();
     let cols = header.split(',').count();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); cols];
-    for line in lines {
-        let line = line?;
-        for (c, v) in columns.iter_mut().zip(line.split(',')) {
-            c.push(v.parse::<f64>().unwrap_or(f64::NAN));
-        }
-    }
-    let rows = columns.first().map_or(0, Vec::len);
-    let mut data = Vec::with_capacity(rows * cols);
-    for c in columns {
-        data.extend_from_slice(&c);
+    let mut rows = 0;
+    for line in first {
+        line?;
+        rows += 1;
     }
     let mut m = crate::report::mat::MatFile::new("quadsim sweep summary");
-    m.push(
-        "summary",
-        crate::report::mat::MatValue::Double { rows, cols, data },
-    );
     m.push("columns", crate::report::mat::MatValue::text(&header));
     m.push("seed", crate::report::mat::MatValue::scalar(seed as f64));
-    m.write(mat)?;
+    m.write_streamed(mat, "summary", rows, cols, |j, out| {
+        for line in lines()?.skip(1) {
+            let line = line?;
+            let v = line.split(',').nth(j).unwrap_or("");
+            out.push(v.parse::<f64>().unwrap_or(f64::NAN));
+        }
+        Ok(())
+    })?;
     Ok(())
 }
 
-/// Histograms (as step curves, 30 bins) of the numeric metrics that have finite values.
 fn metrics_figure(name: &str, columns: &[Vec<f64>]) -> crate::report::figure::Figure {
     use crate::report::figure::{Figure, Panel, Series, Style};
     let mut panels = Vec::new();

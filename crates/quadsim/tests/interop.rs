@@ -385,3 +385,48 @@ print("ok", rows, "rows")
     assert!(o.status.success(), "{}", show(&o));
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok"));
 }
+
+/// A sweep's summary MAT-file (its matrix streamed column by column) as scipy reads it: the
+/// CSV's numbers bit for bit, its header as `columns`, and the seed.
+#[test]
+fn scipy_reads_a_sweep_summary() {
+    if let Err(why) = scipy_available() {
+        assert!(!in_ci(), "CI must run this test: {why}");
+        println!("skipping: {why}");
+        return;
+    }
+    let root = TempDir::new("sweep-mat");
+    let example =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/sweep_mass_tilt_3d.toml");
+    let out = root.0.join("sweep");
+    let o = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .args(["sweep", example.to_str().unwrap(), "--samples", "53"])
+        .args(["--seed", "5", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    let script = r#"
+import sys, numpy as np, scipy.io
+m = scipy.io.loadmat(sys.argv[1])
+s = m["summary"]
+header = open(sys.argv[2]).readline().strip()
+csv = np.loadtxt(sys.argv[2], delimiter=",", skiprows=1)
+assert s.dtype == np.float64 and s.shape == csv.shape == (53, len(header.split(","))), (s.shape, csv.shape)
+assert np.array_equal(s.view(np.uint64), csv.view(np.uint64)), "bits differ"
+assert str(m["columns"][0]) == header, m["columns"]
+assert m["seed"].shape == (1, 1) and m["seed"][0, 0] == 5.0
+assert np.array_equal(s[:, 0], np.arange(53))
+print("ok")
+"#;
+    let o = Command::new("python3")
+        .args([
+            "-c",
+            script,
+            out.join("sweep_mass_tilt_3d_summary.mat").to_str().unwrap(),
+            out.join("sweep_mass_tilt_3d_summary.csv").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok"));
+}

@@ -12,7 +12,7 @@
 
 use std::path::Path;
 
-use super::{write_atomic, WriteError};
+use super::{write_atomic, write_atomic_with, WriteError};
 
 // Data types (Table 1-1 of the format description).
 const MI_INT8: u32 = 1;
@@ -189,6 +189,70 @@ impl MatFile {
     pub fn write(&self, path: &Path) -> Result<(), MatWriteError> {
         let bytes = self.to_bytes()?;
         write_atomic(path, &bytes)?;
+        Ok(())
+    }
+}
+
+impl MatFile {
+    /// Writes the file to `path`, atomically, with one more variable at its end: the double
+    /// matrix `name` (`rows` × `cols`), streamed column by column, so that it is never whole in
+    /// memory. `column(j, out)` fills `out` (cleared) with column `j`'s `rows` values.
+    pub fn write_streamed(
+        &self,
+        path: &Path,
+        name: &str,
+        rows: usize,
+        cols: usize,
+        mut column: impl FnMut(usize, &mut Vec<f64>) -> std::io::Result<()>,
+    ) -> Result<(), MatWriteError> {
+        check_names(self.vars.iter().map(|v| v.0.as_str()).chain([name]))?;
+        let too_large = || MatError::TooLarge(name.to_string());
+        let data_bytes = rows
+            .checked_mul(cols)
+            .and_then(|n| n.checked_mul(8))
+            .filter(|&n| n <= u32::MAX as usize - 256)
+            .ok_or_else(too_large)?;
+        let small = self.to_bytes()?;
+        // The matrix element's head: tag (size filled in below), flags, dimensions, name, and
+        // the data element's tag; the data follow (8-byte aligned already).
+        let mut head = Vec::new();
+        head.extend_from_slice(&MI_MATRIX.to_le_bytes());
+        head.extend_from_slice(&0u32.to_le_bytes());
+        let mut flags = Vec::with_capacity(8);
+        flags.extend_from_slice(&MX_DOUBLE_CLASS.to_le_bytes());
+        flags.extend_from_slice(&0u32.to_le_bytes());
+        write_element(&mut head, MI_UINT32, &flags);
+        let mut d = Vec::with_capacity(8);
+        for n in [rows, cols] {
+            d.extend_from_slice(&i32::try_from(n).map_err(|_| too_large())?.to_le_bytes());
+        }
+        write_element(&mut head, MI_INT32, &d);
+        write_element(&mut head, MI_INT8, name.as_bytes());
+        head.extend_from_slice(&MI_DOUBLE.to_le_bytes());
+        head.extend_from_slice(&(data_bytes as u32).to_le_bytes());
+        let total = (head.len() - 8 + data_bytes) as u32;
+        head[4..8].copy_from_slice(&total.to_le_bytes());
+        write_atomic_with(path, |w| {
+            use std::io::Write;
+            w.write_all(&small)?;
+            w.write_all(&head)?;
+            let mut values = Vec::with_capacity(rows);
+            for j in 0..cols {
+                values.clear();
+                column(j, &mut values)?;
+                if values.len() != rows {
+                    return Err(std::io::Error::other(format!(
+                        "variable '{name}': column {} has {} values, the matrix {rows} rows",
+                        j + 1,
+                        values.len()
+                    )));
+                }
+                for v in &values {
+                    w.write_all(&v.to_le_bytes())?;
+                }
+            }
+            Ok(())
+        })?;
         Ok(())
     }
 }
@@ -382,5 +446,47 @@ mod tests {
         assert_eq!(m.to_bytes().unwrap_err(), MatError::Duplicate("a".into()));
         assert!(valid_name("exercise1_ascend"));
         assert!(!valid_name("_x") && !valid_name("a-b") && !valid_name(""));
+    }
+
+    #[test]
+    fn streamed_matrix_is_the_held_matrix_and_bad_columns_leave_no_file() {
+        let dir = std::env::temp_dir().join(format!("quadsim-matstream-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let data: Vec<f64> = (0..15).map(|i| i as f64 * 0.5 - 3.0).collect();
+        let mut held = MatFile::new("t");
+        held.push("seed", MatValue::scalar(7.0));
+        let streamed_path = dir.join("s.mat");
+        held.write_streamed(&streamed_path, "m", 5, 3, |j, out| {
+            out.extend_from_slice(&data[5 * j..5 * j + 5]);
+            Ok(())
+        })
+        .unwrap();
+        held.push(
+            "m",
+            MatValue::Double {
+                rows: 5,
+                cols: 3,
+                data: data.clone(),
+            },
+        );
+        assert_eq!(
+            std::fs::read(&streamed_path).unwrap(),
+            held.to_bytes().unwrap()
+        );
+        // A short column: an error, and no file.
+        let bad = dir.join("bad.mat");
+        let e = MatFile::new("t")
+            .write_streamed(&bad, "m", 5, 3, |_, out| {
+                out.push(1.0);
+                Ok(())
+            })
+            .unwrap_err();
+        assert!(e.to_string().contains("column 1"), "{e}");
+        assert!(!bad.exists());
+        // A name used twice is refused before anything is written.
+        assert!(held
+            .write_streamed(&bad, "seed", 1, 1, |_, _| Ok(()))
+            .is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -466,8 +466,7 @@ pub(crate) fn integrate(
             // from exactly zero would never fire, and the vehicle would stay down).
             let mut lifted = false;
             for _ in 0..1000 {
-                let resting =
-                    !lifted && x[zi] <= 0.0 && x[vzi] <= 0.0 && free_accel(t, &x) <= 0.0;
+                let resting = !lifted && x[zi] <= 0.0 && x[vzi] <= 0.0 && free_accel(t, &x) <= 0.0;
                 let sol = if resting {
                     ode45_events(&rest, &[t, t1], &x, opts, &liftoff)?
                 } else {
