@@ -82,9 +82,10 @@ fn bits(r: &Rows) -> Vec<u64> {
         .collect()
 }
 
-/// Every width (AVX-512 where the CPU has it, AVX2, the baseline) gives `simulate_3d`'s rows.
+/// Every width (AVX-512 and AVX2 where the CPU has them, the baseline) gives `simulate_3d`'s
+/// rows.
 fn assert_same(flights: &[Flight3d], m: &Method) {
-    for width in [Width::Auto, Width::Avx2, Width::Baseline] {
+    for width in [Width::Auto, Width::Avx512, Width::Avx2, Width::Baseline] {
         assert_same_in(width, flights, m);
     }
 }
@@ -110,7 +111,7 @@ fn assert_same_in(width: Width, flights: &[Flight3d], m: &Method) {
 
 #[test]
 fn waypoint_flights_match_simulate_3d_bitwise_in_every_lane() {
-    // 11 flights: more than one group of lanes, the last one partial.
+    // 11 flights: more than one group of lanes (4 or 8), the last one partial.
     let flights: Vec<Flight3d> = (0..11)
         .map(|i| {
             let r = Reference::Waypoints(vec![
@@ -120,7 +121,7 @@ fn waypoint_flights_match_simulate_3d_bitwise_in_every_lane() {
             flight(i, r, true, Ground::Off, 500.0)
         })
         .collect();
-    assert!(flights.len() > lanes());
+    assert!(flights.len() > 8 && flights.len() % lanes() != 0);
     assert_same(&flights, &Method::Rk4 { dt: 0.002 });
     // The step smaller than the controller period: several steps per tick.
     assert_same(&flights, &Method::Rk4 { dt: 0.0007 });

@@ -8,8 +8,12 @@
 //! in the same order, lane by lane, so bitwise the same rows), without building a trajectory:
 //! each recorded row goes to a callback. Nothing is allocated per step or per tick.
 //!
-//! The instruction set is chosen at run time: 8 lanes with AVX-512, 4 with AVX2, 4 with the
-//! x86-64 baseline (SSE2) or on other targets.
+//! The instruction set is chosen at run time: AVX2 with 4 lanes where the CPU has it, else the
+//! target's baseline (SSE2 on x86-64) with 4 lanes. AVX-512 with 8 lanes is there on request
+//! ([`Width::Avx512`]); on the AMD EPYC (Zen 4) this was measured on it is 25–30 % slower than
+//! AVX2 (`QS_WIDTH=avx512|avx2|baseline cargo run --release -p quadsim --example bench_cases --
+//! batch`: 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core; with AVX-512 the
+//! compiler moves lanes with gathers and scatters, which that CPU runs slowly).
 
 use super::flight3d::Flight3d;
 use super::{check_timing, check_x0, euler_steps, Method, SimError};
@@ -83,9 +87,11 @@ pub fn batchable(flights: &[Flight3d], method: &Method) -> Result<(), BatchError
 /// Which instructions the batch runner uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Width {
-    /// The widest this CPU has: AVX-512 (8 lanes), else AVX2 (4), else the baseline (4).
+    /// The fastest measured: AVX2 (4 lanes) when the CPU has it, else the baseline (4 lanes).
     #[default]
     Auto,
+    /// AVX-512F with 8 lanes when the CPU has it, else as `Auto`.
+    Avx512,
     /// AVX2 when the CPU has it, else the baseline; 4 lanes.
     Avx2,
     /// The target's baseline instructions (SSE2 on x86-64); 4 lanes.
@@ -108,13 +114,9 @@ fn has_avx2() -> bool {
     false
 }
 
-/// The number of lanes the batch runner uses on this machine with [`Width::Auto`].
+/// The number of lanes the batch runner uses with [`Width::Auto`].
 pub fn lanes() -> usize {
-    if has_avx512() {
-        8
-    } else {
-        4
-    }
+    4
 }
 
 /// Flies `flights` (checked by [`batchable`]) with `method` and calls `row(i, t, x, u)` for
@@ -142,8 +144,8 @@ pub fn simulate_3d_batch_in(
     batchable(flights, method)?;
     let mut ok = vec![true; flights.len()];
     let (n, avx512, avx2) = match width {
-        Width::Auto if has_avx512() => (8, true, false),
-        Width::Auto | Width::Avx2 => (4, false, has_avx2()),
+        Width::Avx512 if has_avx512() => (8, true, false),
+        Width::Auto | Width::Avx512 | Width::Avx2 => (4, false, has_avx2()),
         Width::Baseline => (4, false, false),
     };
     for (k, group) in flights.chunks(n).enumerate() {
@@ -174,19 +176,21 @@ pub fn simulate_3d_batch_in(
     Ok(ok)
 }
 
-type Emit<'a> = dyn FnMut(usize, f64, &[f64], &[f64; 4]) + 'a;
+/// Where rows go: `emit(lane, t, x, u)` (generic, so that the consumer inlines into the loop).
+pub trait Emit: FnMut(usize, f64, &[f64], &[f64; 4]) {}
+impl<F: FnMut(usize, f64, &[f64], &[f64; 4])> Emit for F {}
 
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 #[target_feature(enable = "avx512f")]
-unsafe fn group_avx512(g: &[Flight3d], m: &Method, emit: &mut Emit<'_>, ok: &mut [bool]) {
+unsafe fn group_avx512(g: &[Flight3d], m: &Method, emit: &mut impl Emit, ok: &mut [bool]) {
     fly_group::<8>(g, m, emit, ok)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 #[target_feature(enable = "avx2")]
-unsafe fn group_avx2(g: &[Flight3d], m: &Method, emit: &mut Emit<'_>, ok: &mut [bool]) {
+unsafe fn group_avx2(g: &[Flight3d], m: &Method, emit: &mut impl Emit, ok: &mut [bool]) {
     fly_group::<4>(g, m, emit, ok)
 }
 
@@ -211,7 +215,7 @@ fn target_at(r: &Reference, bounds: &[f64], seg: usize, t: f64) -> crate::contro
 fn fly_group<const N: usize>(
     flights: &[Flight3d],
     method: &Method,
-    emit: &mut Emit<'_>,
+    emit: &mut impl Emit,
     ok: &mut [bool],
 ) {
     if flights[0].model.dim() == 17 {
@@ -226,7 +230,7 @@ fn fly_group<const N: usize>(
 fn fly<const N: usize, const D: usize>(
     flights: &[Flight3d],
     method: &Method,
-    emit: &mut Emit<'_>,
+    emit: &mut impl Emit,
     ok: &mut [bool],
 ) {
     let count = flights.len();
