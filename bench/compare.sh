@@ -1,27 +1,32 @@
 #!/usr/bin/env bash
-# quadsim against SciPy's solve_ivp, Octave's ode45 and RotorPy on this machine (issue 5,
-# item 3), in one command, from anywhere:
+# quadsim against SciPy's solve_ivp, Octave's ode45, RotorPy and the ode_solvers crate on this
+# machine (issue 5, item 3), in one command, from anywhere:
 #
 #     bash bench/compare.sh
 #
-# Builds crates/quadsim/examples/bench_cases.rs (release; into $CARGO_TARGET_DIR when set,
-# else the workspace's target/), installs Octave (apt-get) and scipy/rotorpy (pip) only when
-# they are missing, runs every case of every tool and writes bench/COMPARE.md (with the raw
-# JSON lines of all runs at its end). Repeats can be changed with the environment:
-# QS_REPEAT_LAB (2000), QS_REPEAT_ARENSTORF (200), QS_REPEAT_FLIGHT (50), QS_REPEAT_BATCH (7),
-# PY_REPEAT_ODE (20), PY_REPEAT_ROTORPY (3), OCTAVE_REPEAT (10).
+# Builds crates/quadsim/examples/bench_cases.rs and the quadsim binary (release; into
+# $CARGO_TARGET_DIR when set, else the workspace's target/), installs Octave (apt-get) and
+# scipy/rotorpy (pip) only when they are missing, runs every case of every tool, times
+# `quadsim sweep` from 10^3 to 10^6 samples (wall time and peak RSS), and writes the section
+# between the compare.sh markers of bench/RESULTS.md (with the raw JSON lines of all runs at its
+# end). Repeats can be changed with the environment: QS_REPEAT_LAB (2000),
+# QS_REPEAT_ARENSTORF (200), QS_REPEAT_FLIGHT (50), QS_REPEAT_BATCH (7), PY_REPEAT_ODE (20),
+# PY_REPEAT_ROTORPY (3), PY_REPEAT_3D (3), OCTAVE_REPEAT (10), OCTAVE_REPEAT_3D (3); the largest
+# sweep with QS_SWEEP_MAX (1000000).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
 EXE="$TARGET/release/examples/bench_cases"
+QUADSIM="$TARGET/release/quadsim"
 RAW="$(mktemp /tmp/quadsim-compare.XXXXXX.jsonl)"
-trap 'rm -f "$RAW"' EXIT
-OUT="$ROOT/bench/COMPARE.md"
+SWEEP_OUT="$(mktemp -d /tmp/quadsim-compare-sweep.XXXXXX)"
+trap 'rm -rf "$RAW" "$SWEEP_OUT"' EXIT
+OUT="$ROOT/bench/RESULTS.md"
 
-echo "== building bench_cases (release)" >&2
-cargo build --release -p quadsim --example bench_cases >&2
+echo "== building bench_cases and quadsim (release)" >&2
+cargo build --release -p quadsim --example bench_cases --bin quadsim >&2
 
 if ! command -v octave-cli >/dev/null 2>&1; then
     echo "== installing Octave" >&2
@@ -43,15 +48,41 @@ echo "== quadsim" >&2
 "$EXE" lab1d --repeat "${QS_REPEAT_LAB:-2000}" >>"$RAW"
 "$EXE" arenstorf --repeat "${QS_REPEAT_ARENSTORF:-200}" >>"$RAW"
 "$EXE" flight3d --repeat "${QS_REPEAT_FLIGHT:-50}" >>"$RAW"
+"$EXE" flight3d_rhs --repeat "${QS_REPEAT_FLIGHT:-50}" >>"$RAW"
+"$EXE" flight3d_zoh --repeat "${QS_REPEAT_FLIGHT:-50}" >>"$RAW"
+"$EXE" horizon >>"$RAW"
 "$EXE" batch --repeat "${QS_REPEAT_BATCH:-7}" >>"$RAW"
+echo "== ode_solvers" >&2
+"$EXE" ode_solvers --repeat "${QS_REPEAT_ARENSTORF:-200}" >>"$RAW"
 echo "== SciPy solve_ivp and RotorPy" >&2
 python3 bench/compare_scipy.py --repeat-ode "${PY_REPEAT_ODE:-20}" \
-    --repeat-rotorpy "${PY_REPEAT_ROTORPY:-3}" >>"$RAW"
+    --repeat-rotorpy "${PY_REPEAT_ROTORPY:-3}" --repeat-3d "${PY_REPEAT_3D:-3}" >>"$RAW"
 echo "== Octave ode45" >&2
 # Octave 7 may print "error: ignoring const execution_exception& while preparing to exit" on
 # stderr after a successful script; only the JSON lines on stdout count.
-OCT_OUT="$(REPEAT="${OCTAVE_REPEAT:-10}" octave-cli --no-gui --norc bench/compare_octave.m || true)"
+OCT_OUT="$(REPEAT="${OCTAVE_REPEAT:-10}" REPEAT_3D="${OCTAVE_REPEAT_3D:-3}" \
+    octave-cli --no-gui --norc bench/compare_octave.m || true)"
 printf '%s\n' "$OCT_OUT" | grep '^{' >>"$RAW"
+echo "== quadsim sweep, 10^3 .. ${QS_SWEEP_MAX:-1000000} samples" >&2
+python3 - "$QUADSIM" "$ROOT/examples/sweep_mass_tilt_3d.toml" "$SWEEP_OUT" \
+    "${QS_SWEEP_MAX:-1000000}" >>"$RAW" <<'EOF_SWEEP'
+import json, os, subprocess, sys, time
+exe, scenario, out, largest = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+n = 1000
+while n <= largest:
+    t0 = time.perf_counter()
+    p = subprocess.Popen([exe, "sweep", scenario, "--samples", str(n), "--out", out],
+                         stdout=subprocess.DEVNULL)
+    _, status, usage = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    if status != 0:
+        sys.exit(f"quadsim sweep --samples {n} failed ({status})")
+    # ru_maxrss is in KiB on Linux; wait4 reports this child alone.
+    print(json.dumps({"tool": "quadsim", "case": "sweep", "samples": n, "wall_s": wall,
+                      "peak_rss_mib": usage.ru_maxrss / 1024, "jobs": os.cpu_count()}), flush=True)
+    print(f"   {n} samples: {wall:.2f} s, {usage.ru_maxrss / 1024:.1f} MiB", file=sys.stderr)
+    n *= 10
+EOF_SWEEP
 cat "$RAW" >&2
 
 OCTAVE_VERSION="$(octave-cli --version 2>/dev/null | head -1 || true)"
@@ -71,8 +102,13 @@ import scipy
 
 raw, out = sys.argv[1], sys.argv[2]
 rows = [json.loads(line) for line in open(raw) if line.startswith("{")]
-by = {(r["tool"], r["case"]): r for r in rows}
-qs = {c: by[("quadsim", c)] for c in ("lab1d", "arenstorf", "flight3d", "batch")}
+by = {}
+for r in rows:
+    if r["case"] not in ("horizon", "sweep"):
+        by[(r["tool"], r["case"])] = r
+horizon = [r for r in rows if r["case"] == "horizon"]
+sweeps = [r for r in rows if r["case"] == "sweep"]
+b = by[("quadsim", "batch")]
 
 
 def t(s):
@@ -87,106 +123,171 @@ def e(v):
     return "–" if v != v else f"{v:.2e}"
 
 
+def per_eval(r):
+    return r["median_s"] / r["evals"]
+
+
 L = []
-L.append("# quadsim vs SciPy solve_ivp, Octave ode45 and RotorPy (issue 5, item 3)\n")
+L.append("## quadsim against SciPy, Octave, RotorPy and ode_solvers (`bash bench/compare.sh`)\n")
 L.append(
     f"Generated by `bash bench/compare.sh` on {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; "
     f"{os.cpu_count()} cores ({os.environ.get('CPU', '?')}), load average {os.getloadavg()[0]:.2f} at the end. "
     f"{os.environ.get('RUSTC_VERSION', '')}; Python {platform.python_version()}, numpy {numpy.__version__}, "
     f"scipy {scipy.__version__}, rotorpy {importlib.metadata.version('rotorpy')}; "
-    f"{os.environ.get('OCTAVE_VERSION', 'Octave ?')}.\n"
+    f"{os.environ.get('OCTAVE_VERSION', 'Octave ?')}; ode_solvers 0.6. One run; this shared VM scatters "
+    "single timings by ±20–50 % from run to run.\n"
 )
 L.append(
-    "Cases (`crates/quadsim/examples/bench_cases.rs`, `bench/compare_scipy.py`, "
-    "`bench/compare_octave.m`): **lab1d** — the lab's 1D ascend z'' = 0.2·g on [0, 5] s at ode45's "
-    "defaults (rtol 1e-3, atol 1e-6), error against the analytic solution; **arenstorf** — one period "
-    "of the Arenstorf orbit at rtol = atol = 1e-9, error |y(T) − y0|; **flight3d** — 10 s of the 3D "
-    "Crazyflie (motor lag on, aero off) tracking a circle (r = 1 m, 4 s per lap) with the SE(3) geometric "
-    "controller: quadsim runs the controller inside ode45 (rtol 1e-6, atol 1e-8), RotorPy as a user "
-    "writes it (`SE3Control` + `Multirotor.step(state, control, 0.01)`, i.e. one solve_ivp RK45 call "
-    "per 0.01 s at scipy's default tolerances). quadsim's wall time is the median of in-process "
-    "repetitions of the solver call alone; SciPy's and Octave's are medians of repeated calls in one "
-    "interpreter after a warm-up (no process start in any of them).\n"
+    "Cases (`crates/quadsim/examples/bench_cases.rs`, `bench/compare_scipy.py`, `bench/compare_octave.m`):\n\n"
+    "- **lab1d**: the lab's 1D ascend z'' = 0.2·g on [0, 5] s at ode45's defaults (rtol 1e-3, atol 1e-6); "
+    "error against the analytic solution.\n"
+    "- **arenstorf**: one period of the Arenstorf orbit at rtol = atol = 1e-9; error |y(T) − y0|.\n"
+    "- **flight3d**: 10 s of the 3D Crazyflie (17 states: motor lag on, aero off) tracking a circle "
+    "(r = 1 m, 4 s per lap) with the SE(3) geometric controller inside the right-hand side, RK45 at rtol 1e-6, "
+    "atol 1e-8, the same equations in every tool (final tracking errors agree to 1e-10 m). *quadsim "
+    "simulate_3d* is the library call a user makes (trajectory with the commanded motor speeds at every "
+    "output row); *quadsim ode45* integrates the very closure given to ode_solvers (solver level, like "
+    "`[t, y] = ode45(...)` and `solve_ivp`).\n"
+    "- **flight3d_zoh**: the same flight as RotorPy runs it (`SE3Control` + `Multirotor.step(state, control, "
+    "0.01)`): controller at 100 Hz, its command held, one RK45 solve per 0.01 s at scipy's default "
+    "tolerances (quadsim: `Timing::Periodic`, ode45 at rtol 1e-3, atol 1e-6, largest step 0.01 s).\n\n"
+    "Wall times are medians of in-process repetitions of the solver call alone (no process start).\n"
 )
 L.append("| case | tool | wall time (median) | derivative evaluations | time / evaluation | end-point error | quadsim speed-up |")
 L.append("|---|---|---|---|---|---|---|")
-for case in ("lab1d", "arenstorf", "flight3d"):
-    q = qs[case]
-    for tool in ("quadsim", "scipy", "octave", "rotorpy"):
-        r = by.get((tool, case))
+label = {
+    "quadsim": "quadsim ode45",
+    "ode_solvers": "ode_solvers Dopri5",
+    "scipy": "SciPy solve_ivp RK45",
+    "octave": "Octave ode45",
+    "rotorpy": "RotorPy step loop",
+}
+table = [
+    ("lab1d", [("quadsim", "lab1d"), ("ode_solvers", "lab1d"), ("scipy", "lab1d"), ("octave", "lab1d")], ("quadsim", "lab1d")),
+    ("arenstorf", [("quadsim", "arenstorf"), ("ode_solvers", "arenstorf"), ("scipy", "arenstorf"), ("octave", "arenstorf")], ("quadsim", "arenstorf")),
+    ("flight3d", [("quadsim", "flight3d_rhs"), ("quadsim", "flight3d"), ("ode_solvers", "flight3d"), ("scipy", "flight3d_ode"), ("octave", "flight3d_ode")], ("quadsim", "flight3d_rhs")),
+    ("flight3d_zoh", [("quadsim", "flight3d_zoh"), ("rotorpy", "flight3d")], ("quadsim", "flight3d_zoh")),
+]
+for case, tools, base in table:
+    q = by[base]
+    for key in tools:
+        r = by.get(key)
         if r is None:
             continue
-        label = {"quadsim": "quadsim ode45", "scipy": "SciPy solve_ivp RK45", "octave": "Octave ode45", "rotorpy": "RotorPy (step loop, 0.01 s)"}[tool]
-        sp = "–" if tool == "quadsim" else f"{r['median_s'] / q['median_s']:,.0f}×"
-        per = r["median_s"] / r["evals"]
-        L.append(f"| {case} | {label} | {t(r['median_s'])} | {r['evals']} | {per * 1e9:,.0f} ns | {e(r['end_error'])} | {sp} |")
+        name = label[key[0]]
+        if key == ("quadsim", "flight3d"):
+            name = "quadsim simulate_3d"
+        sp = "–" if key == base else f"{r['median_s'] / q['median_s']:,.0f}×"
+        L.append(f"| {case} | {name} | {t(r['median_s'])} | {r['evals']} | {per_eval(r) * 1e9:,.0f} ns | {e(r['end_error'])} | {sp} |")
 L.append("")
-if "final_tracking_error_m" in qs["flight3d"] and ("rotorpy", "flight3d") in by:
-    L.append(
-        f"flight3d position error from the reference at t = 10 s (controller, not integration): quadsim "
-        f"{qs['flight3d']['final_tracking_error_m']:.4f} m, RotorPy "
-        f"{by[('rotorpy', 'flight3d')]['final_tracking_error_m']:.4f} m.\n"
-    )
+track = [(k, by[k].get("final_tracking_error_m")) for k in [("quadsim", "flight3d_rhs"), ("ode_solvers", "flight3d"), ("scipy", "flight3d_ode"), ("octave", "flight3d_ode"), ("quadsim", "flight3d_zoh"), ("rotorpy", "flight3d")] if k in by]
+L.append(
+    "Distance from the reference at t = 10 s (the controller's tracking error, the same flight in every tool): "
+    + "; ".join(f"{label[k[0]]} ({k[1]}) {v:.9f} m" for k, v in track if v is not None)
+    + ".\n"
+)
 
-b = qs["batch"]
-L.append("## Batch throughput\n")
+L.append("### Batch throughput\n")
 L.append(
     f"{b['flights']} independent 3 s hover flights (each from its own start up to 0.1 m off the setpoint), "
-    "geometric controller at 500 Hz (zero-order hold), RK4 at dt = 0.002 s, 17 states (motor lag on): "
-    f"{b['steps']:,} RK4 steps per batch, {b['evals']:,} derivative evaluations. Median of the batch "
-    "repeats, single thread (a one-thread rayon pool) and all cores (the global rayon pool), alternating.\n"
+    "geometric controller at 500 Hz, RK4 at dt = 0.002 s, 17 states: "
+    f"{b['steps']:,} RK4 steps per batch. *One by one*: `simulate_3d` per flight; *SIMD lanes*: "
+    f"`sim::batch::simulate_3d_batch`, {b['lanes']} flights per lane group, 64 flights per rayon task "
+    "(bitwise the same flights; the bench checks the end states). Medians of alternating single-thread "
+    "(a one-thread rayon pool) and all-core batches.\n"
 )
-eff = b["parallel_efficiency"]
-L.append("| threads | batch wall time | steps/s | parallel efficiency |")
-L.append("|---|---|---|---|")
-L.append(f"| 1 | {t(b['single_s'])} | {b['steps_per_s_single']:.3e} | – |")
-L.append(f"| {b['threads']} | {t(b['median_s'])} | {b['steps_per_s_all']:.3e} | {eff * 100:.1f} % |")
+L.append("| path | threads | batch wall time | steps/s | parallel efficiency |")
+L.append("|---|---|---|---|---|")
+L.append(f"| one by one | 1 | {t(b['scalar_single_s'])} | {b['scalar_steps_per_s_single']:.3e} | – |")
+L.append(f"| one by one | {b['threads']} | {t(b['scalar_all_s'])} | {b['scalar_steps_per_s_all']:.3e} | {b['scalar_parallel_efficiency'] * 100:.1f} % |")
+L.append(f"| SIMD lanes | 1 | {t(b['single_s'])} | {b['steps_per_s_single']:.3e} | – |")
+L.append(f"| SIMD lanes | {b['threads']} | {t(b['median_s'])} | {b['steps_per_s_all']:.3e} | {b['parallel_efficiency'] * 100:.1f} % |")
 L.append("")
 
-L.append("## The issue's targets\n")
+L.append("### Cost against horizon length (one flight)\n")
+L.append("The flight3d circle flown for 1 … 100 s: ode45 with the controller inside (rtol 1e-6), and RK4 at 2 ms with the controller at 500 Hz (`simulate_3d`, whole trajectory kept).\n")
+L.append("| horizon | ode45 wall | ode45 evaluations | ode45 per simulated second | RK4 wall | RK4 steps | RK4 per step |")
+L.append("|---|---|---|---|---|---|---|")
+for h in horizon:
+    T = h["horizon_s"]
+    L.append(f"| {T:g} s | {t(h['ode45_s'])} | {h['ode45_evals']} | {t(h['ode45_s'] / T)} | {t(h['rk4_s'])} | {h['rk4_steps']:.0f} | {h['rk4_s'] / h['rk4_steps'] * 1e9:.0f} ns |")
+L.append("")
+
+L.append("### Cost against sample count (`quadsim sweep`)\n")
+L.append(
+    "`quadsim sweep examples/sweep_mass_tilt_3d.toml --samples N` (3 s flights, RK4 at 2 ms, geometric controller "
+    "at 500 Hz, mass and initial roll varied; SIMD lanes; all cores), the whole process: scenario building, flights, "
+    "metrics, the summary CSV, MAT-file and figure. Peak RSS from `wait4`.\n"
+)
+L.append("| samples | wall time | samples/s | RK4 steps/s | peak RSS |")
+L.append("|---|---|---|---|---|")
+for r in sweeps:
+    n = r["samples"]
+    L.append(f"| {n:,} | {t(r['wall_s'])} | {n / r['wall_s']:,.0f} | {n * 1500 / r['wall_s']:.2e} | {r['peak_rss_mib']:.1f} MiB |")
+L.append("")
+
+L.append("### The issue's targets\n")
 L.append("| target | measured | met? |")
 L.append("|---|---|---|")
 
 
-def ratio(tool, case):
-    r = by.get((tool, case))
-    return None if r is None else r["median_s"] / qs[case]["median_s"]
+def ratio(slow, fast):
+    a, q = by.get(slow), by.get(fast)
+    return None if a is None or q is None else a["median_s"] / q["median_s"]
 
 
-def target(label, value, need, fmtv):
+def eval_ratio(other, ours):
+    a, q = by.get(other), by.get(ours)
+    return None if a is None or q is None else per_eval(a) / per_eval(q)
+
+
+def target(text, value, need, fmtv):
     if value is None:
-        L.append(f"| {label} | not measured | – |")
+        L.append(f"| {text} | not measured | – |")
     else:
-        L.append(f"| {label} | {fmtv(value)} | {'**yes**' if value >= need else '**no**'} |")
+        L.append(f"| {text} | {fmtv(value)} | {'**yes**' if value >= need else '**no**'} |")
 
 
 x = lambda v: f"{v:,.0f}×"
-target("ode45 ≥ 300× SciPy solve_ivp, lab (lab1d)", ratio("scipy", "lab1d"), 300, x)
-target("ode45 ≥ 1000× Octave ode45, lab (lab1d)", ratio("octave", "lab1d"), 1000, x)
-target("(not a lab/3D problem; same bars for reference) ≥ 300× SciPy, arenstorf", ratio("scipy", "arenstorf"), 300, x)
-target("(not a lab/3D problem; same bars for reference) ≥ 1000× Octave, arenstorf", ratio("octave", "arenstorf"), 1000, x)
-target("ode45 ≥ 300× SciPy on the 3D problem (RotorPy's solve_ivp step loop, flight3d)", ratio("rotorpy", "flight3d"), 300, x)
-target("ode45 ≥ 1000× Octave on the 3D problem", None, 1000, x)
-target("10 s closed-loop 3D flight ≥ 10^4× RotorPy", ratio("rotorpy", "flight3d"), 1e4, x)
-nb = b["threads"]
-target(f"batch ≥ 2·10^7 steps/s on 2 cores ({nb} threads here)", b["steps_per_s_all"], 2e7, lambda v: f"{v:.3e} steps/s")
-target("batch parallel efficiency ≥ 90 %", eff, 0.9, lambda v: f"{v * 100:.1f} %")
+pe = lambda v: f"ode_solvers' time per evaluation = {v:.2f} × quadsim's"
+target("lab: ode45 ≥ 300× SciPy solve_ivp", ratio(("scipy", "lab1d"), ("quadsim", "lab1d")), 300, x)
+target("lab: ode45 ≥ 1000× Octave ode45", ratio(("octave", "lab1d"), ("quadsim", "lab1d")), 1000, x)
+target("lab: no slower per evaluation than ode_solvers", eval_ratio(("ode_solvers", "lab1d"), ("quadsim", "lab1d")), 1.0, pe)
+target("3D: ode45 ≥ 300× SciPy solve_ivp (flight3d)", ratio(("scipy", "flight3d_ode"), ("quadsim", "flight3d_rhs")), 300, x)
+target("3D: ode45 ≥ 1000× Octave ode45 (flight3d)", ratio(("octave", "flight3d_ode"), ("quadsim", "flight3d_rhs")), 1000, x)
+target("3D: no slower per evaluation than ode_solvers (flight3d)", eval_ratio(("ode_solvers", "flight3d"), ("quadsim", "flight3d_rhs")), 1.0, pe)
+target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (flown as RotorPy flies it, flight3d_zoh)", ratio(("rotorpy", "flight3d"), ("quadsim", "flight3d_zoh")), 1e4, x)
+target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (quadsim simulate_3d at rtol 1e-6)", ratio(("rotorpy", "flight3d"), ("quadsim", "flight3d")), 1e4, x)
+target(f"batch ≥ 2·10^7 steps/s on 2 cores ({b['threads']} threads here, SIMD lanes)", b["steps_per_s_all"], 2e7, lambda v: f"{v:.3e} steps/s")
+target("batch parallel efficiency ≥ 90 % (SIMD lanes)", b["parallel_efficiency"], 0.9, lambda v: f"{v * 100:.1f} %")
 L.append("")
 L.append(
-    "Notes. The tools do not take the same number of steps at the same nominal tolerance (the "
-    "evaluation column): SciPy's RK45 uses an RMS error norm and its own initial-step and step-size "
-    "rules; Octave 7's ode45 is not MATLAB's step for step (more steps on lab1d), quadsim's is. "
-    "There is no Octave 3D model here, so the 3D target against Octave is not measured. The batch "
-    "medians come from alternating single-thread and all-core batches; this shared 2-core VM "
-    "scatters them by about ±20 % from run to run (parallel efficiency 70–94 % in the test runs "
-    "made while writing it), so read the efficiency row with that spread.\n"
+    "Notes. The tools do not take the same number of steps at the same nominal tolerance (the evaluation "
+    "column): SciPy's RK45 uses an RMS error norm and no default largest step, ode_solvers Hairer's step "
+    "control; Octave 7's ode45 is not MATLAB's step for step; quadsim's is. Hence the per-evaluation rows for "
+    "the comparison with ode_solvers. Python and Octave costs are interpreter costs per evaluation (µs), "
+    "quadsim's are a few hundred nanoseconds for the 17-state model with its controller, so at equal "
+    "evaluation counts the ratio is bounded near 10^3 (SciPy, RotorPy) and the lab problem (97 evaluations, "
+    "2 µs) is bounded by SciPy's fixed call overhead.\n"
 )
 L.append("Raw JSON lines of this run:\n")
 L.append("```")
 L.extend(line.rstrip() for line in open(raw) if line.startswith("{"))
 L.append("```")
-L.append("")
-open(out, "w").write("\n".join(L))
-print("\n".join(L))
+section = "\n".join(L)
+
+BEGIN = "<!-- BEGIN bench/compare.sh: generated, do not edit by hand -->"
+END = "<!-- END bench/compare.sh -->"
+text = open(out).read() if os.path.exists(out) else "# quadsim benchmark results\n"
+block = f"{BEGIN}\n{section}\n{END}"
+if BEGIN in text and END in text:
+    a, rest = text.split(BEGIN, 1)
+    _, z = rest.split(END, 1)
+    text = a + block + z
+else:
+    first, _, others = text.partition("\n")
+    text = f"{first}\n\n{block}\n{others}"
+open(out, "w").write(text)
+print(section)
 EOF
 echo "== wrote $OUT" >&2

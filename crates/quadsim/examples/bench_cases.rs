@@ -36,11 +36,12 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use ode_solvers::{Dopri5, OutputType, SVector, System};
 use quadsim::control::{Geometric, GeometricGains, Timing};
 use quadsim::mission::{Reference, Waypoint};
 use quadsim::model::{Ground, Layout, Quad1d, Quad3d, Thrusts, Vehicle, G};
 use quadsim::ode::{ode45, AbsTol, Ode45Options};
-use quadsim::sim::batch::{lanes, simulate_3d_batch};
+use quadsim::sim::batch::{lanes, simulate_3d_batch_in, Width};
 use quadsim::sim::flight3d::{simulate_3d, Flight3d};
 use quadsim::sim::Method;
 
@@ -109,21 +110,29 @@ fn lab1d(repeat: usize) -> Result<Report, String> {
 
 // The orbit's constants are quoted with all their published digits.
 #[allow(clippy::excessive_precision)]
+const ARENSTORF_MU: f64 = 0.012277471;
+/// The Arenstorf orbit's period.
+#[allow(clippy::excessive_precision)]
+const ARENSTORF_T: f64 = 17.065_216_560_157_962_558_891_720_624_9;
+/// Its initial state.
+#[allow(clippy::excessive_precision)]
+const ARENSTORF_Y0: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_522_405_378_622_24];
+
+fn arenstorf_rhs(_t: f64, y: &[f64], dy: &mut [f64]) {
+    const MU: f64 = ARENSTORF_MU;
+    let mu2 = 1.0 - MU;
+    let d1 = ((y[0] + MU).powi(2) + y[1] * y[1]).powf(1.5);
+    let d2 = ((y[0] - mu2).powi(2) + y[1] * y[1]).powf(1.5);
+    dy[0] = y[2];
+    dy[1] = y[3];
+    dy[2] = y[0] + 2.0 * y[3] - mu2 * (y[0] + MU) / d1 - MU * (y[0] - mu2) / d2;
+    dy[3] = y[1] - 2.0 * y[2] - mu2 * y[1] / d1 - MU * y[1] / d2;
+}
+
 fn arenstorf(repeat: usize) -> Result<Report, String> {
-    const MU: f64 = 0.012277471;
-    const T: f64 = 17.065_216_560_157_962_558_891_720_624_9;
-    let y0 = [0.994, 0.0, 0.0, -2.001_585_106_379_082_522_405_378_622_24];
-    let f = |_t: f64, y: &[f64], dy: &mut [f64]| {
-        let mu2 = 1.0 - MU;
-        let d1 = ((y[0] + MU).powi(2) + y[1] * y[1]).powf(1.5);
-        let d2 = ((y[0] - mu2).powi(2) + y[1] * y[1]).powf(1.5);
-        dy[0] = y[2];
-        dy[1] = y[3];
-        dy[2] = y[0] + 2.0 * y[3] - mu2 * (y[0] + MU) / d1 - MU * (y[0] - mu2) / d2;
-        dy[3] = y[1] - 2.0 * y[2] - mu2 * y[1] / d1 - MU * y[1] / d2;
-    };
+    let (f, y0, tf) = (arenstorf_rhs, ARENSTORF_Y0, ARENSTORF_T);
     let opts = no_dense(1e-9, 1e-9);
-    let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, T], &y0, &opts));
+    let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, tf], &y0, &opts));
     let sol = sol.map_err(|e| format!("arenstorf: {e}"))?;
     let y = sol.y(sol.len() - 1);
     let err = y
@@ -149,31 +158,90 @@ fn crazyflie_3d() -> (Vehicle, Quad3d, Geometric) {
     (vehicle, model, ctrl)
 }
 
-fn flight3d(repeat: usize) -> Result<Report, String> {
+/// The circle flight of `flight3d` over `duration` seconds with the controller `timing`.
+fn circle_flight(duration: f64, timing: Timing) -> Flight3d {
     let (vehicle, model, controller) = crazyflie_3d();
     let x0 = model.rest_state([1.0, 0.0, 1.0], vehicle.hover_speed(G));
-    let flight = Flight3d {
+    Flight3d {
         model,
         controller,
-        timing: Timing::Continuous,
+        timing,
         reference: Reference::Circle {
             center: [0.0, 0.0, 1.0],
             radius: 1.0,
             period: 4.0,
-            duration: 10.0,
+            duration,
         },
         x0,
-    };
-    let method = Method::Ode45(no_dense(1e-6, 1e-8));
-    let (median_s, traj) = timed(repeat, || simulate_3d(&flight, &method));
-    let traj = traj.map_err(|e| format!("flight3d: {e}"))?;
-    let (t, x) = traj.last().ok_or("flight3d: empty trajectory")?;
-    // How far the vehicle is from the reference at the end (not an integration error).
+    }
+}
+
+/// Distance from the reference at time `t` for state `x` [m] (the controller's tracking error,
+/// not an integration error).
+fn tracking_error(flight: &Flight3d, t: f64, x: &[f64]) -> f64 {
     let r = flight.reference.at(t);
-    let track = (0..3)
+    (0..3)
         .map(|i| (x[i] - r.pos[i]).powi(2))
         .sum::<f64>()
-        .sqrt();
+        .sqrt()
+}
+
+fn flight3d(repeat: usize) -> Result<Report, String> {
+    fly_circle(repeat, Timing::Continuous, no_dense(1e-6, 1e-8), "flight3d")
+}
+
+/// `flight3d` as RotorPy flies it: the controller at 100 Hz, its command held, ode45 restarted
+/// at every tick at scipy's default tolerances (rtol 1e-3, atol 1e-6).
+fn flight3d_zoh(repeat: usize) -> Result<Report, String> {
+    // scipy has no default largest step; MATLAB's (a tenth of the interval) would force ten
+    // steps per tick.
+    let opts = Ode45Options {
+        max_step: Some(0.01),
+        ..no_dense(1e-3, 1e-6)
+    };
+    fly_circle(
+        repeat,
+        Timing::Periodic { rate_hz: 100.0 },
+        opts,
+        "flight3d_zoh",
+    )
+}
+
+/// The `flight3d` problem at the solver level: quadsim's `ode45` on the very right-hand side
+/// given to ode_solvers (controller inside, no trajectory, no recorded commands).
+fn flight3d_rhs(repeat: usize) -> Result<Report, String> {
+    let flight = circle_flight(10.0, Timing::Continuous);
+    let (m, c, r) = (&flight.model, &flight.controller, &flight.reference);
+    let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &c.command(x, &r.at(t)).omega, dx);
+    let opts = no_dense(1e-6, 1e-8);
+    let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, 10.0], &flight.x0, &opts));
+    let sol = sol.map_err(|e| format!("flight3d_rhs: {e}"))?;
+    let (t, x) = sol.last().ok_or("flight3d_rhs: no rows")?;
+    let st = sol.stats();
+    Ok(Report {
+        median_s,
+        evals: st.function_evaluations as f64,
+        end_error: f64::NAN,
+        steps: st.successful_steps as f64,
+        extra: format!(
+            ",\"final_tracking_error_m\":{:e}",
+            tracking_error(&flight, t, x)
+        ),
+    })
+}
+
+fn fly_circle(
+    repeat: usize,
+    timing: Timing,
+    opts: Ode45Options,
+    case: &str,
+) -> Result<Report, String> {
+    let flight = circle_flight(10.0, timing);
+    let method = Method::Ode45(opts);
+    let (median_s, traj) = timed(repeat, || simulate_3d(&flight, &method));
+    let traj = traj.map_err(|e| format!("{case}: {e}"))?;
+    let (t, x) = traj.last().ok_or("empty trajectory")?;
+    let track = tracking_error(&flight, t, x);
     Ok(Report {
         median_s,
         evals: traj.function_evaluations as f64,
@@ -231,9 +299,16 @@ fn batch(repeat: usize) -> Result<Report, String> {
             f
         })
         .collect();
+    // QS_WIDTH=avx512|avx2|baseline picks the instructions (to compare them).
+    let width = match std::env::var("QS_WIDTH").as_deref() {
+        Ok("avx512") => Width::Avx512,
+        Ok("avx2") => Width::Avx2,
+        Ok("baseline") => Width::Baseline,
+        _ => Width::Auto,
+    };
     let lanes_chunk = |chunk: &[Flight3d]| -> Result<f64, String> {
         let mut z = vec![0.0; chunk.len()];
-        simulate_3d_batch(chunk, &method, |i, _t, x, _u| z[i] = x[2])
+        simulate_3d_batch_in(width, chunk, &method, |i, _t, x, _u| z[i] = x[2])
             .map_err(|e| format!("batch: {e}"))?;
         Ok(z.iter().sum())
     };
@@ -324,11 +399,130 @@ fn batch(repeat: usize) -> Result<Report, String> {
              \"scalar_parallel_efficiency\":{:.4},\
              \"single_s\":{lanes1_s:e},\"steps_per_s_single\":{lrate1:e},\
              \"steps_per_s_all\":{lrate_all:e},\"parallel_efficiency\":{:.4}",
-            lanes(),
+            if width == Width::Avx512 { 8 } else { lanes() },
             rate_all / (threads as f64 * rate1),
             lrate_all / (threads as f64 * lrate1),
         ),
     })
+}
+
+/// Adapter: a slice right-hand side as an `ode_solvers::System`.
+struct NaSys<F>(F);
+
+impl<F, const N: usize> System<f64, SVector<f64, N>> for NaSys<F>
+where
+    F: Fn(f64, &[f64], &mut [f64]),
+{
+    fn system(&self, x: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) {
+        (self.0)(x, y.as_slice(), dy.as_mut_slice())
+    }
+}
+
+/// `ode_solvers::Dopri5` (the same Dormand–Prince pair, Hairer's step control) on `f` from
+/// `y0` over [0, tf]: median wall time, evaluations, accepted steps, end state.
+fn dopri5<F: Fn(f64, &[f64], &mut [f64]) + Copy, const N: usize>(
+    repeat: usize,
+    f: F,
+    tf: f64,
+    y0: [f64; N],
+    rtol: f64,
+    atol: f64,
+) -> Result<(f64, usize, usize, [f64; N]), String> {
+    let run = || {
+        let mut s = Dopri5::new(
+            NaSys(f),
+            0.0,
+            tf,
+            tf,
+            SVector::<f64, N>::from(y0),
+            rtol,
+            atol,
+        );
+        // Sparse output (every accepted step): the Dense type with dx = tf is broken in
+        // ode_solvers 0.6.2 (see crates/quadsim-ode/benches/solvers.rs).
+        s.set_output(OutputType::Sparse);
+        let st = s.integrate().map_err(|e| format!("Dopri5: {e:?}"))?;
+        let last = *s.y_out().last().ok_or("Dopri5: no output")?;
+        Ok::<_, String>((st.num_eval as usize, st.accepted_steps as usize, last))
+    };
+    let (median_s, r) = timed(repeat, run);
+    let (evals, steps, y) = r?;
+    let mut end = [0.0; N];
+    end.copy_from_slice(y.as_slice());
+    Ok((median_s, evals, steps, end))
+}
+
+/// The three problems with ode_solvers' Dopri5 at the same tolerances: one JSON line each
+/// (`"tool":"ode_solvers"`).
+fn ode_solvers_cases(repeat: usize) -> Result<Vec<String>, String> {
+    let line = |case: &str, t: f64, evals: usize, err: f64, steps: usize, extra: String| {
+        format!(
+            "{{\"tool\":\"ode_solvers\",\"case\":\"{case}\",\"median_s\":{},\"evals\":{evals},\
+             \"end_error\":{},\"steps\":{steps}{extra}}}",
+            num(t),
+            num(err)
+        )
+    };
+    let mut out = Vec::new();
+    let vehicle = Vehicle::crazyflie();
+    let model = Quad1d::new(&vehicle, G, Ground::Off);
+    let u = Thrusts::equal(1.2 * vehicle.mass * G);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(x, &u, dx);
+    let (t, evals, steps, y) = dopri5(repeat * 10, f, 5.0, [0.0, 0.0], 1e-3, 1e-6)?;
+    let a = 0.2 * G;
+    let err = (y[0] - 0.5 * a * 25.0).abs().max((y[1] - a * 5.0).abs());
+    out.push(line("lab1d", t, evals, err, steps, String::new()));
+    let (t, evals, steps, y) =
+        dopri5(repeat, arenstorf_rhs, ARENSTORF_T, ARENSTORF_Y0, 1e-9, 1e-9)?;
+    let err = y
+        .iter()
+        .zip(&ARENSTORF_Y0)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    out.push(line("arenstorf", t, evals, err, steps, String::new()));
+    let flight = circle_flight(10.0, Timing::Continuous);
+    let (m, c, r) = (&flight.model, &flight.controller, &flight.reference);
+    let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &c.command(x, &r.at(t)).omega, dx);
+    let mut y0 = [0.0; 17];
+    y0.copy_from_slice(&flight.x0);
+    let (t, evals, steps, y) = dopri5(repeat.div_ceil(4).max(3), f, 10.0, y0, 1e-6, 1e-8)?;
+    let track = tracking_error(&flight, 10.0, &y);
+    out.push(line(
+        "flight3d",
+        t,
+        evals,
+        f64::NAN,
+        steps,
+        format!(",\"final_tracking_error_m\":{track:e}"),
+    ));
+    Ok(out)
+}
+
+/// How the cost of one closed-loop 3D flight grows with its length: the circle flight over
+/// 1 … 100 s, with ode45 (controller inside, rtol 1e-6) and with RK4 at 2 ms (controller at
+/// 500 Hz), one JSON line per horizon.
+fn horizon(repeat: usize) -> Result<Vec<String>, String> {
+    let mut out = Vec::new();
+    for duration in [1.0, 3.0, 10.0, 30.0, 100.0] {
+        let reps = ((repeat as f64 * 10.0 / duration).ceil() as usize).max(3);
+        let f = circle_flight(duration, Timing::Continuous);
+        let m = Method::Ode45(no_dense(1e-6, 1e-8));
+        let (ode45_s, tr) = timed(reps, || simulate_3d(&f, &m));
+        let evals = tr
+            .map_err(|e| format!("horizon: {e}"))?
+            .function_evaluations;
+        let f = circle_flight(duration, Timing::Periodic { rate_hz: 500.0 });
+        let m = Method::Rk4 { dt: 0.002 };
+        let (rk4_s, tr) = timed(reps, || simulate_3d(&f, &m));
+        tr.map_err(|e| format!("horizon: {e}"))?;
+        out.push(format!(
+            "{{\"tool\":\"quadsim\",\"case\":\"horizon\",\"horizon_s\":{duration},\
+             \"ode45_s\":{ode45_s:e},\"ode45_evals\":{evals},\"rk4_s\":{rk4_s:e},\
+             \"rk4_steps\":{}}}",
+            (duration / 0.002).round()
+        ));
+    }
+    Ok(out)
 }
 
 fn num(v: f64) -> String {
@@ -342,7 +536,7 @@ fn num(v: f64) -> String {
 }
 
 fn main() -> ExitCode {
-    let usage = "usage: bench_cases lab1d|arenstorf|flight3d|batch [--repeat N]";
+    let usage = "usage: bench_cases lab1d|arenstorf|flight3d|flight3d_zoh|flight3d_rhs|batch|ode_solvers|horizon [--repeat N]";
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(case) = args.first() else {
         eprintln!("{usage}");
@@ -359,10 +553,31 @@ fn main() -> ExitCode {
             }
         }
     }
+    let lines = match case.as_str() {
+        "ode_solvers" => Some(ode_solvers_cases(repeat.unwrap_or(20))),
+        "horizon" => Some(horizon(repeat.unwrap_or(5))),
+        _ => None,
+    };
+    if let Some(lines) = lines {
+        return match lines {
+            Ok(lines) => {
+                for l in lines {
+                    println!("{l}");
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("bench_cases: {e}");
+                ExitCode::from(1)
+            }
+        };
+    }
     let result = match case.as_str() {
         "lab1d" => lab1d(repeat.unwrap_or(2000)),
         "arenstorf" => arenstorf(repeat.unwrap_or(200)),
         "flight3d" => flight3d(repeat.unwrap_or(20)),
+        "flight3d_zoh" => flight3d_zoh(repeat.unwrap_or(20)),
+        "flight3d_rhs" => flight3d_rhs(repeat.unwrap_or(20)),
         "batch" => batch(repeat.unwrap_or(3)),
         _ => {
             eprintln!("{usage}");
