@@ -177,7 +177,8 @@ for case, tools, base in table:
         name = label[key[0]]
         if key == ("quadsim", "flight3d"):
             name = "quadsim simulate_3d"
-        sp = "–" if key == base else f"{r['median_s'] / q['median_s']:,.0f}×"
+        v = r["median_s"] / q["median_s"]
+        sp = "–" if key == base else (f"{v:,.0f}×" if v >= 10 else f"{v:.2f}×")
         L.append(f"| {case} | {name} | {t(r['median_s'])} | {r['evals']} | {per_eval(r) * 1e9:,.0f} ns | {e(r['end_error'])} | {sp} |")
 L.append("")
 track = [(k, by[k].get("final_tracking_error_m")) for k in [("quadsim", "flight3d_rhs"), ("ode_solvers", "flight3d"), ("scipy", "flight3d_ode"), ("octave", "flight3d_ode"), ("quadsim", "flight3d_zoh"), ("rotorpy", "flight3d")] if k in by]
@@ -237,8 +238,11 @@ def ratio(slow, fast):
 
 
 def eval_ratio(other, ours):
+    # quadsim at Refine = 1 (one output row per step, as ode_solvers' sparse output).
     a, q = by.get(other), by.get(ours)
-    return None if a is None or q is None else per_eval(a) / per_eval(q)
+    if a is None or q is None or "median_refine1_s" not in q:
+        return None
+    return per_eval(a) / (q["median_refine1_s"] / q["evals"])
 
 
 def target(text, value, need, fmtv):
@@ -249,7 +253,7 @@ def target(text, value, need, fmtv):
 
 
 x = lambda v: f"{v:,.0f}×"
-pe = lambda v: f"ode_solvers' time per evaluation = {v:.2f} × quadsim's"
+pe = lambda v: f"ode_solvers' time per evaluation = {v:.2f} × quadsim's (Refine 1)"
 target("lab: ode45 ≥ 300× SciPy solve_ivp", ratio(("scipy", "lab1d"), ("quadsim", "lab1d")), 300, x)
 target("lab: ode45 ≥ 1000× Octave ode45", ratio(("octave", "lab1d"), ("quadsim", "lab1d")), 1000, x)
 target("lab: no slower per evaluation than ode_solvers", eval_ratio(("ode_solvers", "lab1d"), ("quadsim", "lab1d")), 1.0, pe)
@@ -265,7 +269,9 @@ L.append(
     "Notes. The tools do not take the same number of steps at the same nominal tolerance (the evaluation "
     "column): SciPy's RK45 uses an RMS error norm and no default largest step, ode_solvers Hairer's step "
     "control; Octave 7's ode45 is not MATLAB's step for step; quadsim's is. Hence the per-evaluation rows for "
-    "the comparison with ode_solvers. Python and Octave costs are interpreter costs per evaluation (µs), "
+    "the comparison with ode_solvers, where quadsim runs at Refine = 1 (the same output as ode_solvers' "
+    "sparse output: one row per step; MATLAB's default Refine = 4 adds three interpolated rows per step, "
+    "the quadsim rows of the table). Python and Octave costs are interpreter costs per evaluation (µs), "
     "quadsim's are a few hundred nanoseconds for the 17-state model with its controller, so at equal "
     "evaluation counts the ratio is bounded near 10^3 (SciPy, RotorPy) and the lab problem (97 evaluations, "
     "2 µs) is bounded by SciPy's fixed call overhead.\n"

@@ -1,6 +1,6 @@
 //! Benchmark cases for the cross-tool comparison (issue 5, item 3): quadsim against SciPy's
-//! `solve_ivp`, Octave's `ode45` and RotorPy (`bench/compare.sh` runs them all and writes
-//! `bench/COMPARE.md`).
+//! `solve_ivp`, Octave's `ode45`, RotorPy and `ode_solvers` (`bench/compare.sh` runs them all
+//! and writes its section of `bench/RESULTS.md`).
 //!
 //! ```text
 //! cargo run --release -p quadsim --example bench_cases -- CASE [--repeat N]
@@ -16,12 +16,26 @@
 //! - `flight3d`: a 10 s closed-loop flight of the 3D Crazyflie (motor dynamics on, X layout, no
 //!   ground) with the [`Geometric`] controller inside the right-hand side
 //!   ([`Timing::Continuous`]) tracking a circle (centre (0, 0, 1) m, radius 1 m, period 4 s)
-//!   from rest at its start point, ode45 at rtol 1e-6, atol 1e-8;
+//!   from rest at its start point, ode45 at rtol 1e-6, atol 1e-8, through [`simulate_3d`]
+//!   (trajectory and recorded commands);
+//! - `flight3d_rhs`: the same problem at the solver level, [`ode45`] on the closure given to
+//!   ode_solvers;
+//! - `flight3d_zoh`: the same flight as RotorPy flies it: the controller at 100 Hz, its
+//!   command held, ode45 restarted at each tick at scipy's default tolerances;
 //! - `batch`: M = 2000 independent 3 s hover flights (each from a slightly different start)
 //!   with the geometric controller at 500 Hz ([`Timing::Periodic`]) and RK4 at dt = 0.002 s,
-//!   run single-threaded (on a one-thread rayon pool) and over all cores with rayon, the two
-//!   alternating `--repeat` times; reports integration steps per second of each and the parallel
-//!   efficiency (all-core rate)/(threads × single-thread rate).
+//!   one by one ([`simulate_3d`]) and in SIMD lanes (`sim::batch`, instructions set by
+//!   `QS_WIDTH=avx512|avx2|baseline`, default the library's choice), each single-threaded (on
+//!   a one-thread rayon pool) and over all cores with rayon, alternating `--repeat` times;
+//!   reports integration steps per second and the parallel efficiency (all-core rate)/(threads
+//!   × single-thread rate);
+//! - `ode_solvers`: lab1d, arenstorf and flight3d with `ode_solvers`' Dopri5 at the same
+//!   tolerances (three lines, `"tool":"ode_solvers"`);
+//! - `horizon`: the flight3d circle flown for 1 … 100 s with ode45 and with RK4 at 2 ms (one
+//!   line per horizon).
+//!
+//! lab1d, arenstorf and flight3d_rhs also report `median_refine1_s`, the time at `Refine = 1`
+//! (one output row per step, like ode_solvers' sparse output).
 //!
 //! None of the runs keeps ode45's dense record (`dense: false`): like `[t, y] = ode45(...)` in
 //! MATLAB or Octave and `solve_ivp` without `dense_output`, only the output rows are built.
@@ -78,6 +92,17 @@ fn timed<T>(repeat: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     (median(&mut times), last)
 }
 
+/// The median time of `run` with `opts` at `Refine = 1` (one output row per step, as
+/// ode_solvers' sparse output; the same steps and evaluations), as a JSON field.
+fn refine1<T>(repeat: usize, opts: &Ode45Options, run: impl Fn(&Ode45Options) -> T) -> String {
+    let o = Ode45Options {
+        refine: 1,
+        ..opts.clone()
+    };
+    let (t, _) = timed(repeat, || run(&o));
+    format!(",\"median_refine1_s\":{t:e}")
+}
+
 fn no_dense(rel_tol: f64, abs_tol: f64) -> Ode45Options {
     Ode45Options {
         rel_tol,
@@ -94,6 +119,7 @@ fn lab1d(repeat: usize) -> Result<Report, String> {
     let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(x, &u, dx);
     let opts = no_dense(1e-3, 1e-6);
     let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, 5.0], &[0.0, 0.0], &opts));
+    let r1 = refine1(repeat, &opts, |o| ode45(&f, &[0.0, 5.0], &[0.0, 0.0], o));
     let sol = sol.map_err(|e| format!("lab1d: {e}"))?;
     let y = sol.y(sol.len() - 1);
     let (tf, a) = (5.0, 0.2 * G);
@@ -104,7 +130,7 @@ fn lab1d(repeat: usize) -> Result<Report, String> {
         evals: st.function_evaluations as f64,
         end_error: err,
         steps: st.successful_steps as f64,
-        extra: String::new(),
+        extra: r1,
     })
 }
 
@@ -133,6 +159,7 @@ fn arenstorf(repeat: usize) -> Result<Report, String> {
     let (f, y0, tf) = (arenstorf_rhs, ARENSTORF_Y0, ARENSTORF_T);
     let opts = no_dense(1e-9, 1e-9);
     let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, tf], &y0, &opts));
+    let r1 = refine1(repeat, &opts, |o| ode45(&f, &[0.0, tf], &y0, o));
     let sol = sol.map_err(|e| format!("arenstorf: {e}"))?;
     let y = sol.y(sol.len() - 1);
     let err = y
@@ -146,7 +173,7 @@ fn arenstorf(repeat: usize) -> Result<Report, String> {
         evals: st.function_evaluations as f64,
         end_error: err,
         steps: st.successful_steps as f64,
-        extra: String::new(),
+        extra: r1,
     })
 }
 
@@ -215,6 +242,7 @@ fn flight3d_rhs(repeat: usize) -> Result<Report, String> {
     let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &c.command(x, &r.at(t)).omega, dx);
     let opts = no_dense(1e-6, 1e-8);
     let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, 10.0], &flight.x0, &opts));
+    let r1 = refine1(repeat, &opts, |o| ode45(&f, &[0.0, 10.0], &flight.x0, o));
     let sol = sol.map_err(|e| format!("flight3d_rhs: {e}"))?;
     let (t, x) = sol.last().ok_or("flight3d_rhs: no rows")?;
     let st = sol.stats();
@@ -224,7 +252,7 @@ fn flight3d_rhs(repeat: usize) -> Result<Report, String> {
         end_error: f64::NAN,
         steps: st.successful_steps as f64,
         extra: format!(
-            ",\"final_tracking_error_m\":{:e}",
+            ",\"final_tracking_error_m\":{:e}{r1}",
             tracking_error(&flight, t, x)
         ),
     })
