@@ -138,12 +138,6 @@ impl<const N: usize> Lanes<N> {
     pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
         Lanes(std::array::from_fn(f))
     }
-
-    /// Whether every lane is finite.
-    #[inline(always)]
-    pub fn finite(self) -> [bool; N] {
-        self.0.map(f64::is_finite)
-    }
 }
 
 macro_rules! lanes_op {
