@@ -384,7 +384,7 @@ pub struct MetricsAcc<'a> {
     s: &'a Scenario,
     rows: usize,
     first_t: f64,
-    /// The last row: time, distance to the reference, a command at its limit.
+    /// The last row: time, squared distance to the reference, a command at its limit.
     last: (f64, Option<f64>, bool),
     sum: f64,
     settle: f64,
@@ -415,30 +415,41 @@ impl<'a> MetricsAcc<'a> {
     /// Adds the row at time `t`: state `x`, recorded inputs `u` (empty open loop).
     pub fn push(&mut self, t: f64, x: &[f64], u: &[f64]) {
         let s = self.s;
-        self.finite &= x.iter().all(|v| v.is_finite());
+        // v·0 is ±0 for a finite v and NaN otherwise: sums (four independent ones, not a chain
+        // of dependent additions) instead of a branch per value.
+        let mut zero = [0.0f64; 4];
+        let chunks = x.chunks_exact(4);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for (z, v) in zero.iter_mut().zip(c) {
+                *z += v * 0.0;
+            }
+        }
+        let tail: f64 = rest.iter().map(|v| v * 0.0).sum();
+        self.finite &= !(zero.iter().sum::<f64>() + tail).is_nan();
         if self.rows == 0 {
             self.first_t = t;
         } else {
             // The previous row holds until this one.
             let (t0, d0, limit0) = self.last;
-            if let Some(d) = d0 {
-                self.sum += d * d * (t - t0);
+            if let Some(d2) = d0 {
+                self.sum += d2 * (t - t0);
             }
             if limit0 {
                 self.sat += t - t0;
             }
         }
         let p = position(s.kind, x);
-        let d = reference_pos(s, t).map(|r| {
+        // The squared distance (its root is taken once, for the final error).
+        let d2 = reference_pos(s, t).map(|r| {
             // 1D and 2D compare only the coordinates they have.
-            let d: f64 = match s.kind {
+            match s.kind {
                 ModelKind::Quad1d => (p[2] - r[2]).powi(2),
                 ModelKind::Quad2d => (p[1] - r[1]).powi(2) + (p[2] - r[2]).powi(2),
                 ModelKind::Quad3d => (0..3).map(|k| (p[k] - r[k]).powi(2)).sum(),
-            };
-            d.sqrt()
+            }
         });
-        if d.is_some_and(|d| d > 0.05) {
+        if d2.is_some_and(|d2| d2 > 0.05 * 0.05) {
             self.settle = t;
         }
         match s.kind {
@@ -462,7 +473,7 @@ impl<'a> MetricsAcc<'a> {
                     .iter()
                     .any(|f| *f >= s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || *f <= 0.0),
             };
-        self.last = (t, d, limit);
+        self.last = (t, d2, limit);
         self.rows += 1;
     }
 
@@ -481,7 +492,7 @@ impl<'a> MetricsAcc<'a> {
         };
         Metrics {
             final_error: if closed {
-                self.last.1.unwrap_or(nan)
+                self.last.1.map_or(nan, f64::sqrt)
             } else {
                 nan
             },
@@ -926,6 +937,46 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, anyhow::Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn metrics_follow_their_definitions_and_a_non_finite_row_is_a_crash() {
+        let text = "[model]\nkind = \"3d\"\n[solver]\nmethod = \"rk4\"\ndt = 0.01\n\
+                    [controller]\nkind = \"geometric\"\n[mission]\n\
+                    waypoints = [{ position = [0.0, 0.0, 1.0], hold = 2.0 }]\n";
+        let s = crate::scenario::parse(text, Path::new("m.toml")).unwrap();
+        let hover = s.vehicle.hover_speed(s.g);
+        let row = |z: f64, roll: f64| {
+            let mut x = vec![0.0; 17];
+            x[2] = z;
+            x[6] = (roll / 2.0).cos();
+            x[7] = (roll / 2.0).sin();
+            x
+        };
+        let mut acc = MetricsAcc::new(&s);
+        // 0.1 m low for 1 s, on the setpoint for 1 s; tilted 30° once; motors at the top limit
+        // during the first second.
+        acc.push(0.0, &row(0.9, 0.0), &[s.vehicle.omega_max; 4]);
+        acc.push(1.0, &row(1.0, 30f64.to_radians()), &[hover; 4]);
+        acc.push(2.0, &row(1.0, 0.0), &[hover; 4]);
+        let m = acc.finish();
+        assert_eq!(m.final_error, 0.0);
+        assert!(
+            (m.rms_error - (0.01f64 * 1.0 / 2.0).sqrt()).abs() < 1e-15,
+            "{m:?}"
+        );
+        assert!((m.max_tilt_deg - 30.0).abs() < 1e-9, "{m:?}");
+        assert_eq!(
+            (m.saturation_time, m.settling_time, m.crashed),
+            (1.0, 0.0, false)
+        );
+        let mut bad = MetricsAcc::new(&s);
+        bad.push(0.0, &row(1.0, 0.0), &[hover; 4]);
+        let mut x = row(1.0, 0.0);
+        x[16] = f64::INFINITY;
+        bad.push(1.0, &x, &[hover; 4]);
+        let m = bad.finish();
+        assert!(m.crashed && m.final_error.is_nan() && m.rms_error.is_nan());
+    }
 
     #[test]
     fn splitmix64_matches_the_reference_implementation() {
