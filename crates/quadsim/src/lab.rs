@@ -16,9 +16,9 @@ use quadsim_ode::Ode45Options;
 use crate::control::{AltitudeGains, AltitudePid, Timing};
 use crate::mission::{FlightMode, MissionError, Schedule, ThrustRatios};
 use crate::model::{Ground, InvalidVehicle, Quad1d, Quad2d, Vehicle, G};
-use crate::report::figure::{Figure, FigureError, Format, Panel, Series, Style, VLine};
+use crate::report::figure::{Figure, Format, Panel, Series, Style, VLine};
 use crate::report::mat::{MatError, MatFile, MatValue};
-use crate::report::{csv, write_atomic, WriteError};
+use crate::report::{create_out_dir, csv, write_atomic, OutputError};
 use crate::sim::closed_loop::{simulate_altitude, AltitudeFlight, Setpoint};
 use crate::sim::{simulate, Flight, Method, Model, SimError};
 use crate::trajectory::Trajectory;
@@ -87,24 +87,12 @@ pub enum LabError {
     /// No figure format selected.
     #[error("no figure format selected (use png, svg or both)")]
     NoFormat,
-    /// The output folder cannot be created.
-    #[error("cannot create output folder {}: {source}", path.display())]
-    OutDir {
-        /// The folder.
-        path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// A figure failed.
+    /// Writing the output failed.
     #[error(transparent)]
-    Figure(#[from] FigureError),
-    /// A MAT-file failed.
-    #[error(transparent)]
-    Mat(#[from] MatError),
-    /// A file could not be written.
-    #[error(transparent)]
-    Write(#[from] WriteError),
+    Output(#[from] OutputError),
 }
+
+crate::report::output_error_from!(LabError);
 
 /// One simulated run of the lab.
 #[derive(Debug, Clone, PartialEq)]
@@ -149,10 +137,7 @@ pub struct LabReport {
 /// Runs the three exercises and writes every deliverable into `cfg.out_dir`.
 pub fn run_lab(cfg: &LabConfig) -> Result<LabReport, LabError> {
     let (runs, figures, files) = prepare(cfg)?;
-    std::fs::create_dir_all(&cfg.out_dir).map_err(|source| LabError::OutDir {
-        path: cfg.out_dir.clone(),
-        source,
-    })?;
+    create_out_dir(&cfg.out_dir)?;
     let mut written = Vec::new();
     for (stem, fig) in &figures {
         written.extend(fig.write(&cfg.out_dir.join(stem), &cfg.formats)?);

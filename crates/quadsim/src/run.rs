@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 use crate::control::{AltitudePid, Geometric, Planar};
 use crate::mission::{Reference, Schedule};
 use crate::model::{Column, Quad1d, Quad2d, Quad3d};
-use crate::report::figure::{Figure, FigureError, Panel, Path3d, Series, Style};
+use crate::report::figure::{Figure, Panel, Path3d, Series, Style};
 use crate::report::mat::{MatError, MatFile, MatValue};
-use crate::report::{csv, write_atomic, WriteError};
+use crate::report::{create_out_dir, csv, write_atomic, OutputError};
 use crate::scenario::{ControllerChoice, MissionChoice, ModelKind, Scenario};
 use crate::sim::closed_loop::{simulate_altitude, AltitudeFlight, Setpoint};
 use crate::sim::flight3d::{simulate_3d, simulate_3d_open, Flight3d};
@@ -33,24 +33,12 @@ pub enum RunError {
     /// The scenario combines a controller and a mission this version cannot fly.
     #[error("{0}")]
     Unsupported(String),
-    /// The output folder cannot be created.
-    #[error("cannot create output folder {}: {source}", path.display())]
-    OutDir {
-        /// The folder.
-        path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// A figure failed.
+    /// Writing the output failed.
     #[error(transparent)]
-    Figure(#[from] FigureError),
-    /// A MAT-file failed.
-    #[error(transparent)]
-    Mat(#[from] MatError),
-    /// Writing failed.
-    #[error(transparent)]
-    Write(#[from] WriteError),
+    Output(#[from] OutputError),
 }
+
+crate::report::output_error_from!(RunError);
 
 /// Simulates a scenario.
 pub fn simulate_scenario(s: &Scenario) -> Result<Trajectory, RunError> {
@@ -210,10 +198,7 @@ pub fn run_scenario(s: &Scenario, out_dir: &Path) -> Result<RunReport, RunError>
         out_dir.join(format!("{}.csv", s.name)),
         csv_text.into_bytes(),
     ));
-    std::fs::create_dir_all(out_dir).map_err(|source| RunError::OutDir {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
+    create_out_dir(out_dir)?;
     let mut files = Vec::new();
     for (path, bytes) in rendered {
         write_atomic(&path, &bytes)?;

@@ -651,12 +651,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         }
         b.build()?
     };
-    std::fs::create_dir_all(&opts.out_dir).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot create output folder {}: {e}",
-            opts.out_dir.display()
-        )
-    })?;
+    crate::report::create_out_dir(&opts.out_dir)?;
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

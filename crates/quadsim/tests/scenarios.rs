@@ -201,6 +201,8 @@ fn an_unwritable_output_folder_is_one_line_and_writes_nothing() {
         err.contains("cannot create output folder") && err.trim_end().lines().count() == 1,
         "{err}"
     );
+    // The cause is said once (it was printed twice: in the message and as its source).
+    assert_eq!(err.matches("Not a directory").count(), 1, "{err}");
     assert_eq!(
         fs::read_dir(&tmp.0).unwrap().count(),
         1,

@@ -23,6 +23,60 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
+/// Why a report's files were not written (shared by `quadsim lab` and `quadsim run`).
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The output folder cannot be created (the cause is the error's source, which `{:#}`
+    /// and anyhow's chain print after the message).
+    #[error("cannot create output folder {}", path.display())]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A figure failed.
+    #[error(transparent)]
+    Figure(#[from] figure::FigureError),
+    /// A MAT-file failed.
+    #[error(transparent)]
+    Mat(#[from] mat::MatError),
+    /// A file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}
+
+/// `From` figure, MAT-file and write errors for an error type with an `Output(OutputError)`
+/// variant, so that `?` converts them there directly.
+macro_rules! output_error_from {
+    ($t:ident) => {
+        impl From<$crate::report::figure::FigureError> for $t {
+            fn from(e: $crate::report::figure::FigureError) -> Self {
+                $t::Output(e.into())
+            }
+        }
+        impl From<$crate::report::mat::MatError> for $t {
+            fn from(e: $crate::report::mat::MatError) -> Self {
+                $t::Output(e.into())
+            }
+        }
+        impl From<$crate::report::WriteError> for $t {
+            fn from(e: $crate::report::WriteError) -> Self {
+                $t::Output(e.into())
+            }
+        }
+    };
+}
+pub(crate) use output_error_from;
+
+/// Creates the output folder `dir` and its parents.
+pub fn create_out_dir(dir: &Path) -> Result<(), OutputError> {
+    fs::create_dir_all(dir).map_err(|source| OutputError::OutDir {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
 /// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic_with(path, |w| w.write_all(bytes))
