@@ -134,6 +134,18 @@ pub struct LabReport {
     pub motor_speeds: Vec<(&'static str, f64)>,
 }
 
+/// A lab figure: 1000 px wide, panels stacked, a note under the title.
+fn lab_figure(title: String, panels: Vec<Panel>, note: impl Into<String>, height: u32) -> Figure {
+    Figure {
+        title,
+        panels,
+        note: Some(note.into()),
+        width: 1000,
+        path3d: None,
+        height,
+    }
+}
+
 /// Runs the three exercises and writes every deliverable into `cfg.out_dir`.
 pub fn run_lab(cfg: &LabConfig) -> Result<LabReport, LabError> {
     let (runs, figures, files) = prepare(cfg)?;
@@ -348,14 +360,12 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
             .collect();
         out.push((
             format!("exercise1_{kind}"),
-            Figure {
-                title: format!("Exercise 1: 1D quadcopter ({vehicle}), {what}"),
+            lab_figure(
+                format!("Exercise 1: 1D quadcopter ({vehicle}), {what}"),
                 panels,
-                note: Some(NO_GROUND.into()),
-                width: 1000,
-                path3d: None,
-                height: 1150,
-            },
+                NO_GROUND,
+                1150,
+            ),
         ));
     }
     // Exercise 2: 2D hover, a subplot per component.
@@ -377,14 +387,12 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
             .collect();
         out.push((
             format!("exercise2_{kind}"),
-            Figure {
-                title: format!("Exercise 2: 2D quadcopter ({vehicle}) in hover, {what}"),
+            lab_figure(
+                format!("Exercise 2: 2D quadcopter ({vehicle}) in hover, {what}"),
                 panels,
-                note: Some(NO_GROUND.into()),
-                width: 1000,
-                path3d: None,
-                height: 1150,
-            },
+                NO_GROUND,
+                1150,
+            ),
         ));
     }
     // Exercise 3: one panel, mode changes marked.
@@ -415,17 +423,7 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
         ];
         out.push((
             format!("exercise3_{kind}"),
-            Figure {
-                title: format!("Exercise 3: 1D quadcopter ({vehicle}), {what}"),
-                panels: vec![p],
-                note: Some(
-                    "Open loop: hover keeps the velocity reached in the ascent, so the vehicle keeps climbing. No ground."
-                        .into(),
-                ),
-                width: 1000,
-                path3d: None,
-                height: 560,
-            },
+            lab_figure(format!("Exercise 3: 1D quadcopter ({vehicle}), {what}"), vec![p], "Open loop: hover keeps the velocity reached in the ascent, so the vehicle keeps climbing. No ground.", 560),
         ));
     }
     // Exercise 3 closed loop: height with its setpoint, and the thrust; velocity.
@@ -474,27 +472,23 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
         );
         out.push((
             "exercise3_closed_loop_position".into(),
-            Figure {
-                title: format!("Exercise 3, closed loop: 1D quadcopter ({vehicle}), height z(t)"),
-                panels: vec![pos, thrust],
-                note: Some(note.clone()),
-                width: 1000,
-                path3d: None,
-                height: 820,
-            },
+            lab_figure(
+                format!("Exercise 3, closed loop: 1D quadcopter ({vehicle}), height z(t)"),
+                vec![pos, thrust],
+                note.clone(),
+                820,
+            ),
         ));
         out.push((
             "exercise3_closed_loop_velocity".into(),
-            Figure {
-                title: format!(
+            lab_figure(
+                format!(
                     "Exercise 3, closed loop: 1D quadcopter ({vehicle}), vertical velocity vz(t)"
                 ),
-                panels: vec![panel("Altitude PID: climb, hold, land".into(), &closed, 1)],
-                note: Some(note),
-                width: 1000,
-                path3d: None,
-                height: 560,
-            },
+                vec![panel("Altitude PID: climb, hold, land".into(), &closed, 1)],
+                note,
+                560,
+            ),
         ));
     }
     out
