@@ -4,12 +4,17 @@
 //! `steps + 1` output rows. One deliberate difference from a MATLAB loop: the last output time is
 //! set to `tf` exactly instead of the accumulated sum (which can miss `tf` by a few ulps). No
 //! state depends on that last time, so every state value is the one MATLAB computes.
+//!
+//! [`FixedStepper`] is that loop one step at a time, in place on borrowed buffers; the
+//! whole-interval solvers ([`euler`], [`rk4`] and their projected forms) drive one and record
+//! every row.
 
-use crate::solution::Solution;
-use crate::{first_non_finite, OdeError, OdeSystem};
+use crate::solution::{Solution, Stats};
+use crate::{first_non_finite, OdeError, OdeSystem, Stepper};
 
-/// Checks the arguments shared by the fixed-step solvers and returns `delta`.
-fn validate(t0: f64, tf: f64, y0: &[f64], steps: usize) -> Result<f64, OdeError> {
+/// Checks the grid arguments shared by the fixed-step solvers and returns `delta`: `t0` and
+/// `tf` finite and different, `steps >= 1`, a state of `n >= 1` components.
+fn validate_grid(t0: f64, tf: f64, steps: usize, n: usize) -> Result<f64, OdeError> {
     for (index, value) in [t0, tf].into_iter().enumerate() {
         if !value.is_finite() {
             return Err(OdeError::TspanNotFinite { index, value });
@@ -21,16 +26,22 @@ fn validate(t0: f64, tf: f64, y0: &[f64], steps: usize) -> Result<f64, OdeError>
     if steps == 0 {
         return Err(OdeError::ZeroSteps);
     }
-    if y0.is_empty() {
+    if n == 0 {
         return Err(OdeError::EmptyState);
     }
+    Ok((tf - t0) / steps as f64)
+}
+
+/// Checks the arguments of the whole-interval solvers: the grid, then a finite `y0`.
+fn validate(t0: f64, tf: f64, y0: &[f64], steps: usize) -> Result<(), OdeError> {
+    validate_grid(t0, tf, steps, y0.len())?;
     if let Some(component) = first_non_finite(y0) {
         return Err(OdeError::NonFiniteInitialState {
             component,
             value: y0[component],
         });
     }
-    Ok((tf - t0) / steps as f64)
+    Ok(())
 }
 
 #[inline]
@@ -75,10 +86,7 @@ where
     S: OdeSystem + ?Sized,
     P: FnMut(f64, &mut [f64]),
 {
-    let mut f = vec![0.0; y0.len()];
-    run(t0, tf, y0, steps, 1, project, |t, delta, y| {
-        euler_step(sys, t, delta, y, &mut f)
-    })
+    run(sys, FixedMethod::Euler, t0, tf, y0, steps, project)
 }
 
 /// Classical fourth-order Runge–Kutta with `steps` equal steps from `t0` to `tf` on the same
@@ -110,11 +118,7 @@ where
     S: OdeSystem + ?Sized,
     P: FnMut(f64, &mut [f64]),
 {
-    // One buffer for the four stages and the stage state, allocated once.
-    let mut work = vec![0.0; 5 * y0.len()];
-    run(t0, tf, y0, steps, 4, project, |t, delta, y| {
-        rk4_step(sys, t, delta, y, &mut work)
-    })
+    run(sys, FixedMethod::Rk4, t0, tf, y0, steps, project)
 }
 
 /// One classical RK4 step of size `h` from `(t, y)`, in place, without allocating: `work` holds
@@ -191,36 +195,191 @@ pub fn euler_step<S: OdeSystem + ?Sized>(
     Ok(())
 }
 
-/// The fixed-step loop shared by the solvers: validates, then from `(t0, y0)` calls
-/// `advance(t(k), delta, y)` `steps` times on the seed's grid, projects, and records each row.
-fn run<P, A>(
+/// The whole-interval solvers: validates, then drives a [`FixedStepper`] from `(t0, y0)` over
+/// the seed's grid and records every row (`steps + 1` of them).
+fn run<S, P>(
+    sys: &S,
+    method: FixedMethod,
     t0: f64,
     tf: f64,
     y0: &[f64],
     steps: usize,
-    evals_per_step: usize,
-    mut project: P,
-    mut advance: A,
+    project: P,
 ) -> Result<Solution, OdeError>
 where
+    S: OdeSystem + ?Sized,
     P: FnMut(f64, &mut [f64]),
-    A: FnMut(f64, f64, &mut [f64]) -> Result<(), OdeError>,
 {
-    let delta = validate(t0, tf, y0, steps)?;
+    validate(t0, tf, y0, steps)?;
     let mut sol = Solution::try_with_capacity(y0.len(), steps.saturating_add(1))?;
     let mut y = y0.to_vec();
-    let mut t = t0;
-    sol.push(t, &y);
-    for k in 0..steps {
-        advance(t, delta, &mut y)?;
-        t += delta;
-        let tk = if k + 1 == steps { tf } else { t };
-        project(tk, &mut y);
-        sol.push(tk, &y);
+    // The state and the method's work buffer, allocated once.
+    let mut work = vec![0.0; method.work_len(y0.len())];
+    let mut stepper = FixedStepper::new(sys, method, t0, tf, steps, &mut y, &mut work, project)?;
+    sol.push(stepper.t(), stepper.y());
+    while stepper.step()? {
+        sol.push(stepper.t(), stepper.y());
     }
-    sol.stats.successful_steps = steps;
-    sol.stats.function_evaluations = evals_per_step * steps;
+    sol.stats = *stepper.stats();
     Ok(sol)
+}
+
+/// Which fixed-step method a [`FixedStepper`] takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FixedMethod {
+    /// Forward Euler, [`euler_step`]: one derivative evaluation per step.
+    Euler,
+    /// Classical fourth-order Runge–Kutta, [`rk4_step`]: four derivative evaluations per step.
+    Rk4,
+}
+
+impl FixedMethod {
+    /// The length of the work buffer the method needs for a state of `n` components: `n` for
+    /// Euler, `5·n` for RK4 (saturating at `usize::MAX`, a length no buffer has).
+    pub fn work_len(self, n: usize) -> usize {
+        match self {
+            FixedMethod::Euler => n,
+            FixedMethod::Rk4 => n.saturating_mul(5),
+        }
+    }
+
+    /// Derivative evaluations per step: 1 for Euler, 4 for RK4.
+    pub fn evals_per_step(self) -> usize {
+        match self {
+            FixedMethod::Euler => 1,
+            FixedMethod::Rk4 => 4,
+        }
+    }
+}
+
+/// Forward Euler or RK4 with `steps` equal steps from `t0` to `tf`, one step per
+/// [`Stepper::step`] call, on the grid of [`euler`] and [`rk4`]: `delta = (tf − t0)/steps`,
+/// `t(k+1) = t(k) + delta`, the last time set to `tf` exactly.
+///
+/// The stepper works in place on a borrowed state and work buffer and allocates nothing. After
+/// every step it applies the projection `project(t(k+1), y)` (pass `|_, _| {}` for none), as
+/// [`euler_projected`] and [`rk4_projected`] do; driven to the end it produces exactly their
+/// rows. Counters ([`Stepper::stats`]) are updated as steps are taken: after `k` steps,
+/// `successful_steps == k` and `function_evaluations == evals_per_step()·k`. A step that fails
+/// (a non-finite derivative) leaves the time, the state and the counters as they were.
+///
+/// ```
+/// use quadsim_ode::{FixedMethod, FixedStepper, Stepper};
+/// // y' = -y, y(0) = 1, ten RK4 steps to t = 1.
+/// let f = |_t: f64, y: &[f64], d: &mut [f64]| d[0] = -y[0];
+/// let mut y = [1.0];
+/// let mut work = [0.0; 5];
+/// let mut s = FixedStepper::new(&f, FixedMethod::Rk4, 0.0, 1.0, 10, &mut y, &mut work, |_, _| {})
+///     .unwrap();
+/// while s.step().unwrap() {}
+/// assert_eq!(s.t(), 1.0);
+/// assert!((s.y()[0] - (-1.0f64).exp()).abs() < 1e-6);
+/// assert_eq!(s.stats().function_evaluations, 40);
+/// ```
+pub struct FixedStepper<'a, S: ?Sized, P> {
+    sys: &'a S,
+    method: FixedMethod,
+    /// The state at `t`, advanced in place.
+    y: &'a mut [f64],
+    /// The method's work buffer (at least `method.work_len(y.len())` values).
+    work: &'a mut [f64],
+    project: P,
+    tf: f64,
+    delta: f64,
+    steps: usize,
+    /// Steps taken so far.
+    taken: usize,
+    /// The accumulated grid time `t0 + delta + … + delta`, the time the next step starts from.
+    t_grid: f64,
+    /// The reported current time: `t_grid`, except `tf` after the last step.
+    t: f64,
+    stats: Stats,
+}
+
+impl<'a, S: OdeSystem + ?Sized, P: FnMut(f64, &mut [f64])> FixedStepper<'a, S, P> {
+    /// A stepper from `t0` to `tf` (either direction) in `steps` equal steps of `method`.
+    ///
+    /// `y` holds the initial state and is advanced in place; `work` needs
+    /// [`FixedMethod::work_len`]`(y.len())` values (`y.len()` for Euler, `5·y.len()` for RK4).
+    /// Validates `t0` and `tf` (finite, different), `steps >= 1`, a non-empty `y` and the work
+    /// length. It does not check that `y` is finite (callers that restart a stepper every
+    /// controller tick check their states themselves); a non-finite derivative is still an
+    /// error from [`Stepper::step`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        sys: &'a S,
+        method: FixedMethod,
+        t0: f64,
+        tf: f64,
+        steps: usize,
+        y: &'a mut [f64],
+        work: &'a mut [f64],
+        project: P,
+    ) -> Result<Self, OdeError> {
+        let delta = validate_grid(t0, tf, steps, y.len())?;
+        let needed = method.work_len(y.len());
+        if work.len() < needed {
+            return Err(OdeError::DimensionMismatch {
+                what: match method {
+                    FixedMethod::Euler => "Euler work buffer",
+                    FixedMethod::Rk4 => "RK4 work buffer (5 per state component)",
+                },
+                expected: needed,
+                found: work.len(),
+            });
+        }
+        Ok(FixedStepper {
+            sys,
+            method,
+            y,
+            work,
+            project,
+            tf,
+            delta,
+            steps,
+            taken: 0,
+            t_grid: t0,
+            t: t0,
+            stats: Stats::default(),
+        })
+    }
+}
+
+impl<S: OdeSystem + ?Sized, P: FnMut(f64, &mut [f64])> Stepper for FixedStepper<'_, S, P> {
+    fn step(&mut self) -> Result<bool, OdeError> {
+        if self.taken == self.steps {
+            return Ok(false);
+        }
+        // The seed loop's body: step from t(k), t(k+1) = t(k) + delta, the last time tf
+        // exactly, then the projection at t(k+1).
+        match self.method {
+            FixedMethod::Euler => euler_step(self.sys, self.t_grid, self.delta, self.y, self.work)?,
+            FixedMethod::Rk4 => rk4_step(self.sys, self.t_grid, self.delta, self.y, self.work)?,
+        }
+        self.t_grid += self.delta;
+        self.taken += 1;
+        self.t = if self.taken == self.steps {
+            self.tf
+        } else {
+            self.t_grid
+        };
+        (self.project)(self.t, self.y);
+        self.stats.successful_steps += 1;
+        self.stats.function_evaluations += self.method.evals_per_step();
+        Ok(true)
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn y(&self) -> &[f64] {
+        self.y
+    }
+
+    fn stats(&self) -> &Stats {
+        &self.stats
+    }
 }
 
 #[cfg(test)]

@@ -8,7 +8,11 @@
 //!   step for step (accepted and rejected steps, function evaluations, output rows), with dense
 //!   output ([`Solution::eval`], MATLAB's `deval`) and events ([`ode45_events`]);
 //! - [`Ode45Stepper`]: the same integrator one accepted step at a time, allocation free, for
-//!   callers that drive the loop themselves.
+//!   callers that drive the loop themselves;
+//! - [`FixedStepper`]: forward Euler or RK4 ([`FixedMethod`]) one step at a time on the grid of
+//!   [`euler`]/[`rk4`], in place on borrowed buffers (no allocation), with an optional projection;
+//! - [`Stepper`]: the trait both steppers implement (`step`, `t`, `y`, `stats`), so a loop can
+//!   drive any method, for example through `&mut dyn Stepper`.
 //!
 //! The crate knows nothing of quadcopters. A system is anything implementing [`OdeSystem`],
 //! which every `Fn(f64, &[f64], &mut [f64])` closure does:
@@ -30,13 +34,17 @@ mod events;
 mod fixed;
 mod ode45;
 mod solution;
+mod stepper;
 
 pub use dense::DenseOutput;
 pub use error::OdeError;
 pub use events::{Direction, Event, EventFunction, EventSpec, Events};
-pub use fixed::{euler, euler_projected, euler_step, rk4, rk4_projected, rk4_step};
+pub use fixed::{
+    euler, euler_projected, euler_step, rk4, rk4_projected, rk4_step, FixedMethod, FixedStepper,
+};
 pub use ode45::{ode45, ode45_events, AbsTol, Ode45Options, Ode45Stepper};
 pub use solution::{Solution, Stats, Warning};
+pub use stepper::Stepper;
 
 /// A system of first-order ODEs `dy/dt = f(t, y)`.
 ///

@@ -1,5 +1,6 @@
-//! Zero heap allocation in the hot loop, shown with a counting global allocator: the stepper
-//! allocates nothing per step, and a whole `ode45` run only grows its output buffers
+//! Zero heap allocation in the hot loop, shown with a counting global allocator: the `ode45`
+//! stepper allocates nothing per step, the fixed-step stepper nothing at all (construction
+//! included, on caller-owned buffers), and a whole `ode45` run only grows its output buffers
 //! (amortised doubling: a logarithmic number of allocations, not one per step).
 //!
 //! This file holds a single test so no other test's allocations run concurrently.
@@ -7,7 +8,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use quadsim_ode::{ode45, AbsTol, Ode45Options, Ode45Stepper};
+use quadsim_ode::{ode45, AbsTol, FixedMethod, FixedStepper, Ode45Options, Ode45Stepper, Stepper};
 
 struct Counting;
 
@@ -82,6 +83,40 @@ fn hot_loop_allocates_nothing() {
     let during = allocs() - before;
     assert!(steps > 500, "only {steps} steps");
     assert_eq!(during, 0, "{during} allocations in {steps} steps");
+
+    // The fixed-step stepper, both methods, with a projection (the unit quaternion): zero
+    // allocations from construction to the last of thousands of steps.
+    for method in [FixedMethod::Euler, FixedMethod::Rk4] {
+        let mut y = y0;
+        let mut work = [0.0; 5 * 13];
+        let normalize = |_t: f64, x: &mut [f64]| {
+            let n = (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]).sqrt();
+            x[6..10].iter_mut().for_each(|q| *q /= n);
+        };
+        let before = allocs();
+        let mut s = FixedStepper::new(
+            &rigid_body,
+            method,
+            0.0,
+            60.0,
+            6000,
+            &mut y,
+            &mut work,
+            normalize,
+        )
+        .unwrap();
+        let mut steps = 0;
+        while s.step().unwrap() {
+            steps += 1;
+        }
+        let during = allocs() - before;
+        assert_eq!(steps, 6000);
+        assert_eq!(
+            during, 0,
+            "{method:?}: {during} allocations in {steps} steps"
+        );
+        assert!(y.iter().all(|v| v.is_finite()));
+    }
 
     // A whole ode45 run: allocations grow like log(steps) (output buffer doubling), so ten
     // times the steps costs only a handful more allocations.
