@@ -52,12 +52,11 @@ use rayon::prelude::*;
 
 use ode_solvers::{Dopri5, OutputType, SVector, System};
 use quadsim::control::{Geometric, GeometricGains, Timing};
-use quadsim::mission::{Reference, Waypoint};
-use quadsim::model::{Ground, Layout, Quad1d, Quad3d, Thrusts, Vehicle, G};
+use quadsim::model::{Dynamics, Ground, Layout, Quad1d, Quad3d, Thrusts, Vehicle, G};
 use quadsim::ode::{ode45, AbsTol, Ode45Options};
-use quadsim::sim::batch::{lanes, simulate_3d_batch_in, Width};
-use quadsim::sim::flight3d::{simulate_3d, Flight3d};
-use quadsim::sim::Method;
+use quadsim::reference::{Reference, Waypoint};
+use quadsim::sim::batch::{lanes, simulate_3d_batch_in, Flight3d, Width};
+use quadsim::sim::{fly as simulate_3d, Method};
 
 /// What one case reports.
 struct Report {
@@ -114,9 +113,9 @@ fn no_dense(rel_tol: f64, abs_tol: f64) -> Ode45Options {
 
 fn lab1d(repeat: usize) -> Result<Report, String> {
     let vehicle = Vehicle::crazyflie();
-    let model = Quad1d::new(&vehicle, G, Ground::Off);
+    let model = Quad1d::new(&vehicle, G);
     let u = Thrusts::equal(1.2 * vehicle.mass * G);
-    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(x, &u, dx);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(0.0, x, &u, dx);
     let opts = no_dense(1e-3, 1e-6);
     let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, 5.0], &[0.0, 0.0], &opts));
     let r1 = refine1(repeat, &opts, |o| ode45(&f, &[0.0, 5.0], &[0.0, 0.0], o));
@@ -180,8 +179,8 @@ fn arenstorf(repeat: usize) -> Result<Report, String> {
 /// The Crazyflie flown as in RotorPy: X layout, motor dynamics on, no ground, g = 9.81.
 fn crazyflie_3d() -> (Vehicle, Quad3d, Geometric) {
     let vehicle = Vehicle::crazyflie();
-    let model = Quad3d::new(&vehicle, G, Layout::X, true, Ground::Off);
-    let ctrl = Geometric::new(&vehicle, &model, GeometricGains::default());
+    let model = Quad3d::new(&vehicle, G, Layout::X, true);
+    let ctrl = Geometric::new(&vehicle, G, Layout::X, GeometricGains::default());
     (vehicle, model, ctrl)
 }
 
@@ -199,6 +198,7 @@ fn circle_flight(duration: f64, timing: Timing) -> Flight3d {
             period: 4.0,
             duration,
         },
+        ground: Ground::Off,
         x0,
     }
 }
@@ -239,7 +239,7 @@ fn flight3d_zoh(repeat: usize) -> Result<Report, String> {
 fn flight3d_rhs(repeat: usize) -> Result<Report, String> {
     let flight = circle_flight(10.0, Timing::Continuous);
     let (m, c, r) = (&flight.model, &flight.controller, &flight.reference);
-    let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &c.command(x, &r.at(t)).omega, dx);
+    let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(t, x, &c.command(x, &r.at(t)).omega, dx);
     let opts = no_dense(1e-6, 1e-8);
     let (median_s, sol) = timed(repeat, || ode45(&f, &[0.0, 10.0], &flight.x0, &opts));
     let r1 = refine1(repeat, &opts, |o| ode45(&f, &[0.0, 10.0], &flight.x0, o));
@@ -302,6 +302,7 @@ fn batch(repeat: usize) -> Result<Report, String> {
             rate_hz: 1.0 / BATCH_DT,
         },
         reference,
+        ground: Ground::Off,
     };
     let method = Method::Rk4 { dt: BATCH_DT };
     // Flight i starts up to ±0.1 m away from the setpoint, so the flights differ.
@@ -493,9 +494,9 @@ fn ode_solvers_cases(repeat: usize) -> Result<Vec<String>, String> {
     };
     let mut out = Vec::new();
     let vehicle = Vehicle::crazyflie();
-    let model = Quad1d::new(&vehicle, G, Ground::Off);
+    let model = Quad1d::new(&vehicle, G);
     let u = Thrusts::equal(1.2 * vehicle.mass * G);
-    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(x, &u, dx);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(0.0, x, &u, dx);
     let (t, evals, steps, y) = dopri5(repeat * 10, f, 5.0, [0.0, 0.0], 1e-3, 1e-6)?;
     let a = 0.2 * G;
     let err = (y[0] - 0.5 * a * 25.0).abs().max((y[1] - a * 5.0).abs());
@@ -510,7 +511,7 @@ fn ode_solvers_cases(repeat: usize) -> Result<Vec<String>, String> {
     out.push(line("arenstorf", t, evals, err, steps, String::new()));
     let flight = circle_flight(10.0, Timing::Continuous);
     let (m, c, r) = (&flight.model, &flight.controller, &flight.reference);
-    let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &c.command(x, &r.at(t)).omega, dx);
+    let f = |t: f64, x: &[f64], dx: &mut [f64]| m.deriv(t, x, &c.command(x, &r.at(t)).omega, dx);
     let mut y0 = [0.0; 17];
     y0.copy_from_slice(&flight.x0);
     let (t, evals, steps, y) = dopri5(repeat.div_ceil(4).max(3), f, 10.0, y0, 1e-6, 1e-8)?;

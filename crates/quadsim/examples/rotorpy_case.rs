@@ -37,7 +37,7 @@ use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use quadsim::model::{Ground, Layout, Quad3d, Vehicle};
+use quadsim::model::{Dynamics, Layout, Quad3d, Vehicle};
 use quadsim::ode::{ode45, AbsTol, Ode45Options, Solution};
 
 /// Gravity used by RotorPy's `Multirotor` (hard-coded there) [m/s²].
@@ -127,7 +127,7 @@ fn sample_times(tf: f64, dt: f64) -> Vec<f64> {
 }
 
 fn run(model: &Quad3d, cmd: &[f64; 4], tspan: &[f64], x0: &[f64], opts: &Ode45Options) -> Solution {
-    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(x, cmd, dx);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(0.0, x, cmd, dx);
     match ode45(&f, tspan, x0, opts) {
         Ok(s) => s,
         Err(e) => {
@@ -152,7 +152,7 @@ fn main() -> ExitCode {
         }
     };
     let vehicle = Vehicle::crazyflie();
-    let model = Quad3d::new(&vehicle, G, Layout::X, true, Ground::Off);
+    let model = Quad3d::new(&vehicle, G, Layout::X, true);
     let hover = vehicle.hover_speed(G);
     let cmd = args.cmd.unwrap_or([hover; 4]);
     let x0 = args

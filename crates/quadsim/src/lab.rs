@@ -1,6 +1,6 @@
-//! The seed lab ("ECE 8 Lab 3: Introduction to Quadcopters", Part 1), reproduced: its three
-//! exercises assembled from the models, modes, simulator and reports, delivering the files that
-//! `shared/spec/lab.md` lists.
+//! The lab "ECE 8 Lab 3: Introduction to Quadcopters (Part 1)", reproduced: its three exercises
+//! assembled from the models, modes, flight loop and reports, delivering the files that
+//! `docs/spec/lab.md` lists.
 //!
 //! 1. 1D, t ∈ [0, 5] s, ascend / hover / descend, forward Euler and ode45.
 //! 2. 2D hover, t ∈ [0, 5] s, forward Euler and ode45.
@@ -13,14 +13,14 @@ use std::path::PathBuf;
 
 use quadsim_ode::Ode45Options;
 
-use crate::control::{AltitudeGains, AltitudePid, Timing};
-use crate::mission::{FlightMode, MissionError, Schedule, ThrustRatios};
-use crate::model::{Ground, InvalidVehicle, Quad1d, Quad2d, Vehicle, G};
-use crate::report::figure::{Figure, Format, Panel, Series, Style, VLine};
-use crate::report::mat::{MatError, MatFile, MatValue};
-use crate::report::{create_out_dir, csv, write_atomic, OutputError};
-use crate::sim::closed_loop::{simulate_altitude, AltitudeFlight, Setpoint};
-use crate::sim::{simulate, Flight, Method, Model, SimError};
+use crate::control::{AltitudeGains, AltitudePid, Controller, OpenLoop, Timing};
+use crate::model::{Dynamics, Ground, InvalidVehicle, Quad1d, Quad2d, Thrusts, Vehicle, G};
+use crate::reference::{FlightMode, MissionError, Reference, Schedule, ThrustRatios, Waypoint};
+use crate::report::csv::Csv;
+use crate::report::figure::{render_all, Figure, Format, Panel, Series, Style, VLine};
+use crate::report::mat::{Layout, MatValue, TrajectoryMat};
+use crate::report::{render_data, write_all, Artifact, OutputError, RunInfo};
+use crate::sim::{fly, Flight, Method, SimError};
 use crate::trajectory::Trajectory;
 
 /// What the lab runs with. `Default` is lab.md's defaults.
@@ -148,17 +148,8 @@ fn lab_figure(title: String, panels: Vec<Panel>, note: impl Into<String>, height
 
 /// Runs the three exercises and writes every deliverable into `cfg.out_dir`.
 pub fn run_lab(cfg: &LabConfig) -> Result<LabReport, LabError> {
-    let (runs, figures, files) = prepare(cfg)?;
-    create_out_dir(&cfg.out_dir)?;
-    let mut written = Vec::new();
-    for (stem, fig) in &figures {
-        written.extend(fig.write(&cfg.out_dir.join(stem), &cfg.formats)?);
-    }
-    for (name, bytes) in &files {
-        let path = cfg.out_dir.join(name);
-        write_atomic(&path, bytes)?;
-        written.push(path);
-    }
+    let (runs, files) = prepare(cfg)?;
+    let written = write_all(&cfg.out_dir, &files)?;
     let motor_speeds = FlightMode::LAB
         .iter()
         .map(|m| {
@@ -173,9 +164,10 @@ pub fn run_lab(cfg: &LabConfig) -> Result<LabReport, LabError> {
     })
 }
 
-type Prepared = (Vec<LabRun>, Vec<(String, Figure)>, Vec<(String, Vec<u8>)>);
+type Prepared = (Vec<LabRun>, Vec<Artifact>);
 
-/// Simulates everything and builds every figure and data file in memory.
+/// Simulates everything and renders every figure and data file in memory: the figures, then
+/// a `.mat` and a `.csv` per run.
 fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
     cfg.vehicle.validate()?;
     cfg.ratios.validate()?;
@@ -187,58 +179,98 @@ fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
         Method::Euler { dt: cfg.euler_dt },
         Method::Ode45(cfg.ode45.clone()),
     ];
-    let model1 = Model::Quad1d(Quad1d::new(v, cfg.g, Ground::Off));
-    let model2 = Model::Quad2d(Quad2d::new(v, cfg.g, Ground::Off));
-    let fly = |exercise: u8, mode: &'static str, model: &Model, schedule: Schedule| {
-        let flight = Flight {
-            vehicle: v.clone(),
-            g: cfg.g,
-            model: model.clone(),
-            ratios: cfg.ratios,
-            schedule,
-            x0: vec![0.0; model.dim()],
-        };
-        methods
-            .iter()
-            .map(|m| {
-                simulate(&flight, m)
-                    .map(|traj| LabRun {
-                        exercise,
-                        mode,
-                        model: if model.dim() == 2 { "1D" } else { "2D" },
-                        traj,
-                    })
-                    .map_err(|source| LabError::Sim {
-                        exercise,
-                        run: format!("{mode}, {}", m.key()),
-                        source,
-                    })
-            })
-            .collect::<Result<Vec<_>, _>>()
-    };
-
+    let model1 = Quad1d::new(v, cfg.g);
+    let model2 = Quad2d::new(v, cfg.g);
     let mut runs = Vec::new();
     for mode in FlightMode::LAB {
-        runs.extend(fly(1, mode.name(), &model1, Schedule::single(mode, 5.0))?);
+        let s = Schedule::single(mode, 5.0);
+        runs.extend(open_loop(cfg, &methods, 1, mode.name(), &model1, "1D", s)?);
     }
-    runs.extend(fly(
-        2,
-        "hover",
-        &model2,
-        Schedule::single(FlightMode::Hover, 5.0),
-    )?);
-    let schedule = Schedule::ascend_hover_descend(5.0);
-    runs.extend(fly(3, "schedule", &model1, schedule)?);
+    let s = Schedule::single(FlightMode::Hover, 5.0);
+    runs.extend(open_loop(cfg, &methods, 2, "hover", &model2, "2D", s)?);
+    let s = Schedule::ascend_hover_descend(5.0);
+    runs.extend(open_loop(cfg, &methods, 3, "schedule", &model1, "1D", s)?);
     runs.extend(closed_loop_exercise3(cfg, &methods)?);
 
-    let figures = figures(cfg, &runs);
-    let mut files = Vec::new();
+    let mut files = render_all(&figures(cfg, &runs), &cfg.formats)?;
     for run in &runs {
         let stem = run.stem();
-        files.push((format!("{stem}.mat"), mat_bytes(cfg, run)?));
-        files.push((format!("{stem}.csv"), csv::to_csv(&run.traj).into_bytes()));
+        let info = info(cfg, run);
+        let info = RunInfo {
+            stem: &stem,
+            description: &format!("{stem} of the quadsim lab"),
+            params: &info,
+        };
+        // The shapes the lab's MATLAB scripts produce: a forward-Euler loop fills x(:, k),
+        // ode45 returns time down the rows.
+        let layout = if run.traj.method_key == "euler" {
+            Layout::TimeAcross
+        } else {
+            Layout::TimeDown
+        };
+        let mat = TrajectoryMat {
+            layout,
+            params_name: "info",
+        };
+        render_data(&info, &run.traj, &[&mat, &Csv], &mut files)?;
     }
-    Ok((runs, figures, files))
+    Ok((runs, files))
+}
+
+/// Flies `model` open loop through `schedule` from rest at the origin with each method.
+fn open_loop<D>(
+    cfg: &LabConfig,
+    methods: &[Method],
+    exercise: u8,
+    mode: &'static str,
+    model: &D,
+    model_name: &'static str,
+    schedule: Schedule,
+) -> Result<Vec<LabRun>, LabError>
+where
+    D: Dynamics<Input = Thrusts> + Clone,
+{
+    let flight = Flight {
+        model: model.clone(),
+        controller: OpenLoop::thrusts(&schedule, &cfg.vehicle, cfg.g, &cfg.ratios)?,
+        timing: Timing::Continuous,
+        reference: schedule.reference(),
+        ground: Ground::Off,
+        x0: vec![0.0; model.dim()],
+    };
+    fly_each(&flight, methods, exercise, mode, model_name, mode)
+}
+
+/// Flies `flight` with each method, as runs of `exercise`; errors name `what` and the method.
+fn fly_each<D, C>(
+    flight: &Flight<D, C>,
+    methods: &[Method],
+    exercise: u8,
+    mode: &'static str,
+    model: &'static str,
+    what: &str,
+) -> Result<Vec<LabRun>, LabError>
+where
+    D: Dynamics,
+    C: Controller<Input = D::Input>,
+{
+    methods
+        .iter()
+        .map(|m| {
+            fly(flight, m)
+                .map(|traj| LabRun {
+                    exercise,
+                    mode,
+                    model,
+                    traj,
+                })
+                .map_err(|source| LabError::Sim {
+                    exercise,
+                    run: format!("{what}, {}", m.key()),
+                    source,
+                })
+        })
+        .collect()
 }
 
 /// The mode name of the closed-loop exercise 3 runs.
@@ -252,46 +284,20 @@ fn closed_loop_exercise3(cfg: &LabConfig, methods: &[Method]) -> Result<Vec<LabR
     if !(cfg.hold_height.is_finite() && cfg.hold_height > 0.0) {
         return Err(LabError::HoldHeight(cfg.hold_height));
     }
-    let flight = AltitudeFlight {
-        vehicle: v.clone(),
-        model: Quad1d::new(v, cfg.g, Ground::On),
-        pid: AltitudePid {
-            gains: cfg.altitude_gains,
-            mass: v.mass,
-            g: cfg.g,
-            thrust_max: 4.0 * v.motor_thrust(v.omega_max),
-            anti_windup: true,
-        },
-        timing: Timing::Continuous,
-        setpoints: vec![
-            Setpoint {
-                z: cfg.hold_height,
-                duration: 10.0,
-            },
-            Setpoint {
-                z: 0.0,
-                duration: 5.0,
-            },
-        ],
-        x0: [0.0, 0.0],
+    let hold = |z: f64, hold: f64| Waypoint {
+        pos: [0.0, 0.0, z],
+        yaw: 0.0,
+        hold,
     };
-    methods
-        .iter()
-        .map(|m| {
-            simulate_altitude(&flight, m)
-                .map(|traj| LabRun {
-                    exercise: 3,
-                    mode: CLOSED_LOOP,
-                    model: "1D",
-                    traj,
-                })
-                .map_err(|source| LabError::Sim {
-                    exercise: 3,
-                    run: format!("closed loop, {}", m.key()),
-                    source,
-                })
-        })
-        .collect()
+    let flight = Flight {
+        model: Quad1d::new(v, cfg.g),
+        controller: AltitudePid::new(v, cfg.g, cfg.altitude_gains, true),
+        timing: Timing::Continuous,
+        reference: Reference::Waypoints(vec![hold(cfg.hold_height, 10.0), hold(0.0, 5.0)]),
+        ground: Ground::On,
+        x0: vec![0.0, 0.0],
+    };
+    fly_each(&flight, methods, 3, CLOSED_LOOP, "1D", "closed loop")
 }
 
 const NO_GROUND: &str =
@@ -494,57 +500,9 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
     out
 }
 
-/// The MAT-file of a run: `t` and `x` in the shapes the seed's scripts produce (Euler: t 1×(N+1),
-/// x states×(N+1); ode45: t rows×1, x rows×states), and an `info` struct describing them.
-fn mat_bytes(cfg: &LabConfig, run: &LabRun) -> Result<Vec<u8>, MatError> {
+/// The `info` struct of a run's MAT-file: what the run is, its columns, the vehicle and g.
+fn info(cfg: &LabConfig, run: &LabRun) -> MatValue {
     let tr = &run.traj;
-    let (n, d) = (tr.len(), tr.dim());
-    let mut m = MatFile::new(&format!("{} of the quadsim lab", run.stem()));
-    if tr.method_key == "euler" {
-        m.push("t", MatValue::row(&tr.t));
-        // states × rows, column-major: the row-major trajectory buffer is exactly that.
-        m.push(
-            "x",
-            MatValue::Double {
-                rows: d,
-                cols: n,
-                data: tr.x.clone(),
-            },
-        );
-        if !tr.input_columns.is_empty() {
-            m.push(
-                "u",
-                MatValue::Double {
-                    rows: tr.input_columns.len(),
-                    cols: n,
-                    data: tr.u.clone(),
-                },
-            );
-        }
-    } else {
-        m.push("t", MatValue::column(&tr.t));
-        m.push(
-            "x",
-            MatValue::Double {
-                rows: n,
-                cols: d,
-                data: tr.x_column_major(),
-            },
-        );
-        if !tr.input_columns.is_empty() {
-            let k = tr.input_columns.len();
-            m.push(
-                "u",
-                MatValue::Double {
-                    rows: n,
-                    cols: k,
-                    data: (0..k)
-                        .flat_map(|j| tr.u.iter().skip(j).step_by(k).copied())
-                        .collect(),
-                },
-            );
-        }
-    }
     let states = tr
         .columns
         .iter()
@@ -552,40 +510,36 @@ fn mat_bytes(cfg: &LabConfig, run: &LabRun) -> Result<Vec<u8>, MatError> {
         .collect::<Vec<_>>()
         .join(", ");
     let v = &cfg.vehicle;
-    m.push(
-        "info",
-        MatValue::Struct(vec![
-            ("exercise".into(), MatValue::scalar(f64::from(run.exercise))),
-            ("mode".into(), MatValue::text(run.mode)),
-            ("model".into(), MatValue::text(run.model)),
-            ("method".into(), MatValue::text(&tr.method)),
-            ("states".into(), MatValue::text(&states)),
-            (
-                "inputs".into(),
-                MatValue::text(
-                    &tr.input_columns
-                        .iter()
-                        .map(|c| c.header())
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                ),
+    MatValue::Struct(vec![
+        ("exercise".into(), MatValue::scalar(f64::from(run.exercise))),
+        ("mode".into(), MatValue::text(run.mode)),
+        ("model".into(), MatValue::text(run.model)),
+        ("method".into(), MatValue::text(&tr.method)),
+        ("states".into(), MatValue::text(&states)),
+        (
+            "inputs".into(),
+            MatValue::text(
+                &tr.input_columns
+                    .iter()
+                    .map(|c| c.header())
+                    .collect::<Vec<_>>()
+                    .join(", "),
             ),
-            (
-                "vehicle".into(),
-                MatValue::Struct(vec![
-                    ("name".into(), MatValue::text(&v.name)),
-                    ("mass_kg".into(), MatValue::scalar(v.mass)),
-                    ("Ixx_kg_m2".into(), MatValue::scalar(v.ixx)),
-                    ("arm_m".into(), MatValue::scalar(v.arm)),
-                    ("kF_N_per_rad2_s2".into(), MatValue::scalar(v.k_f)),
-                    ("kM_Nm_per_rad2_s2".into(), MatValue::scalar(v.k_m)),
-                    ("source".into(), MatValue::text(v.source)),
-                ]),
-            ),
-            ("g_m_per_s2".into(), MatValue::scalar(cfg.g)),
-        ]),
-    );
-    m.to_bytes()
+        ),
+        (
+            "vehicle".into(),
+            MatValue::Struct(vec![
+                ("name".into(), MatValue::text(&v.name)),
+                ("mass_kg".into(), MatValue::scalar(v.mass)),
+                ("Ixx_kg_m2".into(), MatValue::scalar(v.ixx)),
+                ("arm_m".into(), MatValue::scalar(v.arm)),
+                ("kF_N_per_rad2_s2".into(), MatValue::scalar(v.k_f)),
+                ("kM_Nm_per_rad2_s2".into(), MatValue::scalar(v.k_m)),
+                ("source".into(), MatValue::text(v.source)),
+            ]),
+        ),
+        ("g_m_per_s2".into(), MatValue::scalar(cfg.g)),
+    ])
 }
 
 /// The final-state table the CLI prints: one line per run.

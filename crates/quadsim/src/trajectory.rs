@@ -25,6 +25,21 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// No rows yet, for a run by the method keyed `method_key` with these state and input
+    /// columns (the method's label is set when the run is done).
+    pub fn new(method_key: &'static str, columns: Vec<Column>, input_columns: Vec<Column>) -> Self {
+        Trajectory {
+            method: String::new(),
+            method_key,
+            t: Vec::new(),
+            x: Vec::new(),
+            columns,
+            u: Vec::new(),
+            input_columns,
+            function_evaluations: 0,
+        }
+    }
+
     /// Number of output rows.
     pub fn len(&self) -> usize {
         self.t.len()

@@ -1,14 +1,13 @@
 //! The SIMD batch runner against the one-flight path: for every flight of a batch,
-//! `simulate_3d_batch` must report exactly (bitwise) the rows `simulate_3d` records, whatever
+//! `simulate_3d_batch` must report exactly (bitwise) the rows `sim::fly` records, whatever
 //! lane the flight lands in, for references that differ per flight, ground contact, motor
 //! dynamics off, drag, forward Euler, and flights that fail.
 
 use quadsim::control::{Geometric, GeometricGains, Timing};
-use quadsim::mission::{Reference, Waypoint};
 use quadsim::model::{Ground, Layout, Quad3d, Vehicle, G};
-use quadsim::sim::batch::{batchable, lanes, simulate_3d_batch_in, BatchError, Width};
-use quadsim::sim::flight3d::{simulate_3d, Flight3d};
-use quadsim::sim::Method;
+use quadsim::reference::{Reference, Waypoint};
+use quadsim::sim::batch::{batchable, lanes, simulate_3d_batch_in, BatchError, Flight3d, Width};
+use quadsim::sim::{fly, Method};
 
 fn wp(pos: [f64; 3], yaw: f64, hold: f64) -> Waypoint {
     Waypoint { pos, yaw, hold }
@@ -16,11 +15,24 @@ fn wp(pos: [f64; 3], yaw: f64, hold: f64) -> Waypoint {
 
 /// Flight `i` of a family: mass, inertia, gains and start vary with `i`.
 fn flight(i: usize, reference: Reference, lag: bool, ground: Ground, rate_hz: f64) -> Flight3d {
+    flight_of(i, reference, lag, ground, rate_hz, |_| {})
+}
+
+/// [`flight`] with the vehicle edited by `edit` before the model is built.
+fn flight_of(
+    i: usize,
+    reference: Reference,
+    lag: bool,
+    ground: Ground,
+    rate_hz: f64,
+    edit: impl Fn(&mut Vehicle),
+) -> Flight3d {
     let s = i as f64;
     let mut v = Vehicle::crazyflie();
     v.mass *= 1.0 + 0.02 * (0.7 * s).sin();
     v.ixx *= 1.0 + 0.05 * (1.3 * s).cos();
-    let model = Quad3d::new(&v, G, Layout::X, lag, ground);
+    edit(&mut v);
+    let model = Quad3d::new(&v, G, Layout::X, lag);
     let mut gains = GeometricGains::default();
     gains.kp_pos[0] *= 1.0 + 0.1 * (0.9 * s).sin();
     let mut x0 = model.rest_state(
@@ -32,19 +44,20 @@ fn flight(i: usize, reference: Reference, lag: bool, ground: Ground, rate_hz: f6
     x0[6] = (a / 2.0).cos();
     x0[7] = (a / 2.0).sin();
     Flight3d {
-        controller: Geometric::new(&v, &model, gains),
+        controller: Geometric::new(&v, G, Layout::X, gains),
         model,
         timing: Timing::Periodic { rate_hz },
         reference,
+        ground,
         x0,
     }
 }
 
 type Rows = Vec<(f64, Vec<f64>, [f64; 4])>;
 
-/// The rows of `simulate_3d` (None where it fails).
+/// The rows of `fly` (None where it fails).
 fn alone(f: &Flight3d, m: &Method) -> Option<Rows> {
-    let tr = simulate_3d(f, m).ok()?;
+    let tr = fly(f, m).ok()?;
     Some(
         (0..tr.len())
             .map(|i| {
@@ -110,7 +123,7 @@ fn assert_same_in(width: Width, flights: &[Flight3d], m: &Method) {
 }
 
 #[test]
-fn waypoint_flights_match_simulate_3d_bitwise_in_every_lane() {
+fn waypoint_flights_match_fly_bitwise_in_every_lane() {
     // 11 flights: more than one group of lanes (4 or 8), the last one partial.
     let flights: Vec<Flight3d> = (0..11)
         .map(|i| {
@@ -138,7 +151,7 @@ fn circles_euler_no_motor_lag_and_drag_match_bitwise() {
                 duration: 1.0,
             };
             let mut f = flight(i, r, false, Ground::Off, 250.0);
-            f.model.drag = [0.01, 0.012, 0.005 * (i + 1) as f64];
+            f.model = f.model.with_drag([0.01, 0.012, 0.005 * (i + 1) as f64]);
             f
         })
         .collect();
@@ -172,20 +185,24 @@ fn landings_on_the_ground_match_bitwise() {
 
 #[test]
 fn a_failing_flight_fails_alone_and_the_others_fly_on() {
-    let mut flights: Vec<Flight3d> = (0..5)
+    // Flight 2's motors are far too fast for the step: RK4 is unstable on them (h/τm = 200)
+    // and the motor speeds grow until they overflow.
+    let flights: Vec<Flight3d> = (0..5)
         .map(|i| {
-            flight(
+            flight_of(
                 i,
                 Reference::Waypoints(vec![wp([0.0, 0.0, 1.0], 0.0, 1.0)]),
                 true,
                 Ground::Off,
                 500.0,
+                |v| {
+                    if i == 2 {
+                        v.motor_time_constant = 1e-5;
+                    }
+                },
             )
         })
         .collect();
-    // Flight 2's motors are far too fast for the step: RK4 is unstable on them (h/τm = 200)
-    // and the motor speeds grow until they overflow.
-    flights[2].model.motor_lag = Some(1e-5);
     let m = Method::Rk4 { dt: 0.002 };
     let got = batched(&flights, &m);
     assert!(got[2].is_none() && alone(&flights[2], &m).is_none());

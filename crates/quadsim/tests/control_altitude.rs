@@ -9,9 +9,11 @@ use nalgebra::{Matrix3, Vector3};
 use quadsim::control::{AltitudeGains, AltitudePid, Timing};
 use quadsim::model::{Ground, Quad1d, Vehicle, G};
 use quadsim::ode::{AbsTol, Ode45Options};
-use quadsim::sim::closed_loop::{simulate_altitude, AltitudeFlight, Setpoint};
-use quadsim::sim::Method;
+use quadsim::reference::{Reference, Waypoint};
+use quadsim::sim::{fly, Flight, Method, SimError};
 use quadsim::trajectory::Trajectory;
+
+type AltitudeFlight = Flight<Quad1d, AltitudePid>;
 
 fn flight(
     gains: AltitudeGains,
@@ -20,22 +22,32 @@ fn flight(
     step: f64,
 ) -> AltitudeFlight {
     let v = Vehicle::crazyflie();
-    AltitudeFlight {
-        model: Quad1d::new(&v, G, Ground::Off),
-        pid: AltitudePid {
-            gains,
-            mass: v.mass,
-            g: G,
+    Flight {
+        model: Quad1d::new(&v, G),
+        controller: AltitudePid {
             thrust_max: thrust_max_ratio * v.mass * G,
-            anti_windup: true,
+            ..AltitudePid::new(&v, G, gains, true)
         },
-        vehicle: v,
         timing,
-        setpoints: vec![Setpoint {
-            z: step,
-            duration: 10.0,
-        }],
-        x0: [0.0, 0.0],
+        reference: Reference::Waypoints(vec![Waypoint {
+            pos: [0.0, 0.0, step],
+            yaw: 0.0,
+            hold: 10.0,
+        }]),
+        ground: Ground::Off,
+        x0: vec![0.0, 0.0],
+    }
+}
+
+fn simulate_altitude(f: &AltitudeFlight, m: &Method) -> Result<Trajectory, SimError> {
+    fly(f, m)
+}
+
+/// The flight's (only) waypoint.
+fn setpoint(f: &mut AltitudeFlight) -> &mut Waypoint {
+    match &mut f.reference {
+        Reference::Waypoints(w) => &mut w[0],
+        _ => unreachable!("the flights here hold waypoints"),
     }
 }
 
@@ -174,9 +186,9 @@ fn anti_windup_reduces_the_overshoot_of_a_saturated_climb() {
         kd: 3.6,
     };
     let mut f = flight(gains, 1.3, Timing::Continuous, 5.0);
-    f.setpoints[0].duration = 20.0;
+    setpoint(&mut f).hold = 20.0;
     let with = simulate_altitude(&f, &tight()).unwrap();
-    f.pid.anti_windup = false;
+    f.controller.anti_windup = false;
     let without = simulate_altitude(&f, &tight()).unwrap();
     let (os_with, _) = overshoot_and_settling(&with.t, &z_of(&with), 5.0);
     let (os_without, _) = overshoot_and_settling(&without.t, &z_of(&without), 5.0);
@@ -202,11 +214,11 @@ fn bad_setpoints_and_rates_are_errors() {
         .to_string()
         .contains("rate"));
     f.timing = Timing::Continuous;
-    f.setpoints[0].z = f64::NAN;
+    setpoint(&mut f).pos[2] = f64::NAN;
     assert!(simulate_altitude(&f, &tight())
         .unwrap_err()
         .to_string()
         .contains("setpoint 1"));
-    f.setpoints.clear();
+    f.reference = Reference::Waypoints(Vec::new());
     assert!(simulate_altitude(&f, &tight()).is_err());
 }

@@ -11,23 +11,24 @@ mod common;
 
 use common::{lateral_linear, overshoot_and_settling};
 use quadsim::control::{Geometric, GeometricGains, Timing};
-use quadsim::mission::{Reference, Waypoint};
 use quadsim::model::{Ground, Layout, Quad3d, Vehicle, G};
 use quadsim::ode::{AbsTol, Ode45Options};
-use quadsim::sim::flight3d::{simulate_3d, Flight3d};
-use quadsim::sim::Method;
+use quadsim::reference::{Reference, Waypoint};
+use quadsim::sim::batch::Flight3d;
+use quadsim::sim::{fly as simulate_3d, Method};
 use quadsim::trajectory::Trajectory;
 
 fn flight(reference: Reference, motor_lag: bool, timing: Timing) -> Flight3d {
     let v = Vehicle::crazyflie();
-    let model = Quad3d::new(&v, G, Layout::X, motor_lag, Ground::Off);
+    let model = Quad3d::new(&v, G, Layout::X, motor_lag);
     let w = v.hover_speed(G);
     Flight3d {
-        controller: Geometric::new(&v, &model, GeometricGains::default()),
+        controller: Geometric::new(&v, G, Layout::X, GeometricGains::default()),
         x0: model.rest_state([0.0; 3], w),
         model,
         timing,
         reference,
+        ground: Ground::Off,
     }
 }
 
@@ -233,7 +234,7 @@ fn fixed_rate_control_with_rk4_approaches_the_continuous_loop() {
 #[test]
 fn take_off_hover_and_land_on_the_ground() {
     let v = Vehicle::crazyflie();
-    let model = Quad3d::new(&v, G, Layout::X, true, Ground::On);
+    let model = Quad3d::new(&v, G, Layout::X, true);
     let reference = Reference::Waypoints(vec![
         Waypoint {
             pos: [0.0, 0.0, 1.0],
@@ -252,11 +253,12 @@ fn take_off_hover_and_land_on_the_ground() {
         },
     ]);
     let f = Flight3d {
-        controller: Geometric::new(&v, &model, GeometricGains::default()),
+        controller: Geometric::new(&v, G, Layout::X, GeometricGains::default()),
         x0: model.rest_state([0.0; 3], 0.0),
         model,
         timing: Timing::Continuous,
         reference,
+        ground: Ground::On,
     };
     let tr = simulate_3d(&f, &Method::Ode45(Ode45Options::default())).unwrap();
     let z = tr.column(2);

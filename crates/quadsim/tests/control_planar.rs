@@ -8,17 +8,27 @@ use common::{lateral_linear, overshoot_and_settling};
 use quadsim::control::{Planar, PlanarGains, Timing};
 use quadsim::model::{Ground, Quad2d, Vehicle, G};
 use quadsim::ode::{AbsTol, Ode45Options};
-use quadsim::sim::planar::{simulate_planar, PlanarFlight, PlanarSetpoint};
-use quadsim::sim::Method;
+use quadsim::reference::{Reference, Waypoint};
+use quadsim::sim::{fly as simulate_planar, Flight, Method};
 
-fn flight(pos: [f64; 2], hold: f64, ground: Ground, timing: Timing) -> PlanarFlight {
+/// A waypoint at (y, z) = `pos` held for `hold` seconds.
+fn setpoint(pos: [f64; 2], hold: f64) -> Waypoint {
+    Waypoint {
+        pos: [0.0, pos[0], pos[1]],
+        yaw: 0.0,
+        hold,
+    }
+}
+
+fn flight(pos: [f64; 2], hold: f64, ground: Ground, timing: Timing) -> Flight<Quad2d, Planar> {
     let v = Vehicle::crazyflie();
-    PlanarFlight {
-        model: Quad2d::new(&v, G, ground),
+    Flight {
+        model: Quad2d::new(&v, G),
         controller: Planar::new(&v, G, PlanarGains::default()),
         timing,
-        setpoints: vec![PlanarSetpoint { pos, hold }],
-        x0: [0.0; 6],
+        reference: Reference::Waypoints(vec![setpoint(pos, hold)]),
+        ground,
+        x0: vec![0.0; 6],
     }
 }
 
@@ -95,10 +105,10 @@ fn large_moves_respect_the_roll_limit_and_settle() {
         Ground::On,
         Timing::Periodic { rate_hz: 500.0 },
     );
-    f.setpoints.push(PlanarSetpoint {
-        pos: [3.0, 0.0],
-        hold: 4.0,
-    });
+    let Reference::Waypoints(w) = &mut f.reference else {
+        panic!("the flight holds waypoints")
+    };
+    w.push(setpoint([3.0, 0.0], 4.0));
     let tr = simulate_planar(&f, &Method::Rk4 { dt: 0.002 }).unwrap();
     let max_roll = tr.column(2).iter().map(|r| r.abs()).fold(0.0, f64::max);
     // The commanded roll is clamped at 30°; the inner loop tracks it with a little overshoot.

@@ -2,7 +2,7 @@
 //! special cases, conservation of angular momentum and energy in free rotation, the unit
 //! quaternion, and ground contact.
 
-use quadsim::model::{Ground, Layout, Quad1d, Quad2d, Quad3d, Thrusts, Vehicle, G};
+use quadsim::model::{Dynamics, Layout, Quad1d, Quad2d, Quad3d, Thrusts, Vehicle, G};
 use quadsim::ode::{ode45, rk4_projected, AbsTol, Ode45Options};
 
 fn tight() -> Ode45Options {
@@ -18,9 +18,9 @@ fn hover_speed_holds_the_vehicle_in_place() {
     let v = Vehicle::crazyflie();
     let w = v.hover_speed(G);
     for lag in [false, true] {
-        let m = Quad3d::new(&v, G, Layout::X, lag, Ground::Off);
+        let m = Quad3d::new(&v, G, Layout::X, lag);
         let x0 = m.rest_state([0.5, -1.0, 2.0], w);
-        let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &[w; 4], dx);
+        let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(0.0, x, &[w; 4], dx);
         let sol = ode45(&f, &[0.0, 10.0], &x0, &Ode45Options::default()).unwrap();
         for row in sol.rows() {
             for (a, b) in row.iter().zip(&x0) {
@@ -35,11 +35,11 @@ fn vertical_motion_equals_the_1d_model() {
     let v = Vehicle::crazyflie();
     let total = 1.2 * v.mass * G;
     let w = v.motor_speed(total / 4.0);
-    let m3 = Quad3d::new(&v, G, Layout::X, false, Ground::Off);
-    let m1 = Quad1d::new(&v, G, Ground::Off);
-    let f3 = |_t: f64, x: &[f64], dx: &mut [f64]| m3.deriv(x, &[w; 4], dx);
+    let m3 = Quad3d::new(&v, G, Layout::X, false);
+    let m1 = Quad1d::new(&v, G);
+    let f3 = |_t: f64, x: &[f64], dx: &mut [f64]| m3.deriv(0.0, x, &[w; 4], dx);
     let u = Thrusts::equal(total);
-    let f1 = |_t: f64, x: &[f64], dx: &mut [f64]| m1.deriv(x, &u, dx);
+    let f1 = |_t: f64, x: &[f64], dx: &mut [f64]| m1.deriv(0.0, x, &u, dx);
     let tspan: Vec<f64> = (0..=50).map(|i| i as f64 * 0.1).collect();
     let s3 = ode45(&f3, &tspan, &m3.rest_state([0.0; 3], 0.0), &tight()).unwrap();
     let s1 = ode45(&f1, &tspan, &[0.0, 0.0], &tight()).unwrap();
@@ -65,10 +65,10 @@ fn planar_motion_equals_the_2d_model() {
     let hover = v.mass * G / 4.0;
     let (fa, fb) = (1.001 * hover, 0.999 * hover);
     let (wa, wb) = (v.motor_speed(fa), v.motor_speed(fb));
-    let m3 = Quad3d::new(&v, G, Layout::X, false, Ground::Off);
+    let m3 = Quad3d::new(&v, G, Layout::X, false);
     let mut v2 = v.clone();
     v2.arm = v.arm * std::f64::consts::FRAC_1_SQRT_2;
-    let m2 = Quad2d::new(&v2, G, Ground::Off);
+    let m2 = Quad2d::new(&v2, G);
     // Thrusts from the same speeds, so both models see identical forces.
     let u2 = Thrusts([
         v.motor_thrust(wa),
@@ -76,8 +76,8 @@ fn planar_motion_equals_the_2d_model() {
         v.motor_thrust(wb),
         v.motor_thrust(wb),
     ]);
-    let f3 = |_t: f64, x: &[f64], dx: &mut [f64]| m3.deriv(x, &[wa, wb, wb, wa], dx);
-    let f2 = |_t: f64, x: &[f64], dx: &mut [f64]| m2.deriv(x, &u2, dx);
+    let f3 = |_t: f64, x: &[f64], dx: &mut [f64]| m3.deriv(0.0, x, &[wa, wb, wb, wa], dx);
+    let f2 = |_t: f64, x: &[f64], dx: &mut [f64]| m2.deriv(0.0, x, &u2, dx);
     let tspan: Vec<f64> = (0..=64).map(|i| i as f64 * 0.025).collect();
     let s3 = ode45(&f3, &tspan, &m3.rest_state([0.0; 3], 0.0), &tight()).unwrap();
     let s2 = ode45(&f2, &tspan, &[0.0; 6], &tight()).unwrap();
@@ -112,12 +112,12 @@ fn planar_motion_equals_the_2d_model() {
 fn asymmetric() -> Quad3d {
     let mut v = Vehicle::crazyflie();
     v.iyy = 2.1e-5; // three distinct moments: a tumbling, non-trivial free rotation
-    Quad3d::new(&v, G, Layout::X, false, Ground::Off)
+    Quad3d::new(&v, G, Layout::X, false)
 }
 
 fn momentum_and_energy(m: &Quad3d, x: &[f64]) -> ([f64; 3], f64) {
     let r = Quad3d::rotation(x);
-    let [ixx, iyy, izz] = m.inertia;
+    let [ixx, iyy, izz] = m.plant().inertia;
     let (p, q, rr) = (x[10], x[11], x[12]);
     let lb = nalgebra::Vector3::new(ixx * p, iyy * q, izz * rr);
     let lw = r * lb;
@@ -133,7 +133,7 @@ fn free_rotation_conserves_angular_momentum_and_energy() {
     let mut x0 = m.rest_state([0.0; 3], 0.0);
     x0[10..13].copy_from_slice(&[3.0, -2.0, 1.5]);
     // No thrust, no torque: the motors are off.
-    let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &[0.0; 4], dx);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(0.0, x, &[0.0; 4], dx);
     let sol = ode45(&f, &[0.0, 20.0], &x0, &tight()).unwrap();
     let (l0, e0) = momentum_and_energy(&m, &x0);
     let l0n = (l0[0] * l0[0] + l0[1] * l0[1] + l0[2] * l0[2]).sqrt();
@@ -158,7 +158,7 @@ fn quaternion_norm_is_kept_by_the_penalty_and_by_projection() {
     let m = asymmetric();
     let mut x0 = m.rest_state([0.0; 3], 0.0);
     x0[10..13].copy_from_slice(&[3.0, -2.0, 1.5]);
-    let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &[0.0; 4], dx);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(0.0, x, &[0.0; 4], dx);
     // Loose ode45 (MATLAB's RelTol = 1e-3): each step may leave the norm off by about RelTol;
     // the penalty pulls it back, so the error stays at that level instead of accumulating.
     let sol = ode45(&f, &[0.0, 100.0], &x0, &Ode45Options::default()).unwrap();
@@ -192,9 +192,13 @@ fn on_the_ground_below_hover_thrust_nothing_moves() {
     let v = Vehicle::crazyflie();
     let w = 0.9 * v.hover_speed(G);
     for lag in [false, true] {
-        let m = Quad3d::new(&v, G, Layout::X, lag, Ground::On);
+        let m = Quad3d::new(&v, G, Layout::X, lag);
+        let c = m.contact().expect("the 3D model has a height");
         let x0 = m.rest_state([1.0, 1.0, 0.0], w);
-        let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &[w; 4], dx);
+        let f = |_t: f64, x: &[f64], dx: &mut [f64]| {
+            m.deriv(0.0, x, &[w; 4], dx);
+            c.apply(x, dx);
+        };
         let sol = ode45(&f, &[0.0, 5.0], &x0, &Ode45Options::default()).unwrap();
         for row in sol.rows() {
             assert_eq!(&row[..13], &x0[..13]);
@@ -202,7 +206,10 @@ fn on_the_ground_below_hover_thrust_nothing_moves() {
         // Above hover thrust it takes off.
         let w_up = 1.1 * v.hover_speed(G);
         let x0 = m.rest_state([0.0; 3], w_up);
-        let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &[w_up; 4], dx);
+        let f = |_t: f64, x: &[f64], dx: &mut [f64]| {
+            m.deriv(0.0, x, &[w_up; 4], dx);
+            c.apply(x, dx);
+        };
         let sol = ode45(&f, &[0.0, 1.0], &x0, &Ode45Options::default()).unwrap();
         assert!(sol.last().unwrap().1[2] > 0.05);
     }
@@ -212,9 +219,9 @@ fn on_the_ground_below_hover_thrust_nothing_moves() {
 fn motor_lag_is_first_order_with_the_preset_time_constant() {
     // ω(t) = ω_cmd + (ω0 − ω_cmd)·e^(−t/τm), τm = 0.072 s for the Crazyflie.
     let v = Vehicle::crazyflie();
-    let m = Quad3d::new(&v, G, Layout::X, true, Ground::Off);
+    let m = Quad3d::new(&v, G, Layout::X, true);
     let (w0, wc) = (1000.0, 2000.0);
-    let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(x, &[wc; 4], dx);
+    let f = |_t: f64, x: &[f64], dx: &mut [f64]| m.deriv(0.0, x, &[wc; 4], dx);
     let sol = ode45(
         &f,
         &[0.0, 0.072, 0.3],

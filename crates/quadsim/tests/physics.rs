@@ -1,4 +1,5 @@
-//! The lab's models against closed-form solutions of their own equations (seed §2.1–2.2).
+//! The lab's models against closed-form solutions of their own equations ("ECE 8 Lab 3:
+//! Introduction to Quadcopters (Part 1)", §2.1–2.2; `docs/spec/lab.md`).
 //!
 //! With constant thrust the 1D model has constant acceleration a = (ratio − 1)·g, so
 //! z(t) = ½·a·t², vz = a·t (ode45 reproduces polynomials of degree ≤ 4 to rounding), and forward
@@ -6,28 +7,65 @@
 //! moment, so a constant tilt φ0 stays constant and the accelerations are constant too:
 //! ay = −(T/m)·sin φ0, az = (T/m)·cos φ0 − g.
 
-use quadsim::mission::{FlightMode, Schedule, ThrustRatios};
+use quadsim::control::{OpenLoop, Timing};
 use quadsim::model::{Ground, Quad1d, Quad2d, Thrusts, Vehicle, G};
 use quadsim::ode::Ode45Options;
-use quadsim::sim::{simulate, Flight, Method, Model};
+use quadsim::reference::{FlightMode, Schedule, ThrustRatios};
+use quadsim::sim::{fly, Flight, Method, SimError};
+use quadsim::trajectory::Trajectory;
 
-fn flight(model: Model, mode: FlightMode, duration: f64, x0: Vec<f64>) -> Flight {
-    Flight {
-        vehicle: Vehicle::crazyflie(),
-        g: G,
+/// The lab's two models.
+#[derive(Clone)]
+enum Model {
+    Quad1d(Quad1d),
+    Quad2d(Quad2d),
+}
+
+/// An open-loop flight of the Crazyflie: one mode for `duration` seconds from `x0`.
+struct Open {
+    model: Model,
+    schedule: Schedule,
+    x0: Vec<f64>,
+}
+
+fn flight(model: Model, mode: FlightMode, duration: f64, x0: Vec<f64>) -> Open {
+    Open {
         model,
-        ratios: ThrustRatios::default(),
         schedule: Schedule::single(mode, duration),
         x0,
     }
 }
 
+fn simulate(f: &Open, m: &Method) -> Result<Trajectory, SimError> {
+    let v = Vehicle::crazyflie();
+    let controller = OpenLoop::thrusts(&f.schedule, &v, G, &ThrustRatios::default())?;
+    match &f.model {
+        Model::Quad1d(q) => fly(&open_flight(q.clone(), controller, f), m),
+        Model::Quad2d(q) => fly(&open_flight(q.clone(), controller, f), m),
+    }
+}
+
+fn open_flight<D>(
+    model: D,
+    controller: OpenLoop<Thrusts>,
+    f: &Open,
+) -> Flight<D, OpenLoop<Thrusts>> {
+    Flight {
+        model,
+        controller,
+        timing: Timing::Continuous,
+        reference: f.schedule.reference(),
+        ground: Ground::Off,
+        x0: f.x0.clone(),
+    }
+}
+
 fn quad1d() -> Model {
-    Model::Quad1d(Quad1d::new(&Vehicle::crazyflie(), G, Ground::Off))
+    Model::Quad1d(Quad1d::new(&Vehicle::crazyflie(), G))
 }
 
 fn quad2d() -> Model {
-    Model::Quad2d(Quad2d::new(&Vehicle::crazyflie(), G, Ground::Off))
+    Model::Quad2d(Quad2d::new(&Vehicle::crazyflie(), G))
 }
 
 fn ode45() -> Method {

@@ -7,6 +7,26 @@
 //!
 //! Anti-windup by conditional integration: while the thrust is saturated and the error would
 //! push it further into saturation, the integral stops.
+//!
+//! As a [`Controller`] it tracks the target's height, vertical velocity and acceleration, keeps
+//! ∫e as its one state, and records the commanded total thrust and the per-motor speed it needs.
+
+use super::{Controller, FlatOutput, Observation};
+use crate::model::{Column, Thrusts, Vehicle};
+
+/// What an altitude flight records per row: the total thrust and the per-motor speed it needs.
+pub const RECORDED: [Column; 2] = [
+    Column {
+        name: "thrust",
+        label: "Total thrust T",
+        unit: "N",
+    },
+    Column {
+        name: "omega",
+        label: "Motor speed ω (each)",
+        unit: "rad/s",
+    },
+];
 
 /// PID gains, as accelerations per unit error: kp [1/s²], ki [1/s³], kd [1/s].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +77,8 @@ pub struct AltitudePid {
     pub thrust_max: f64,
     /// Conditional integration on saturation.
     pub anti_windup: bool,
+    /// kF [N/(rad/s)²], to turn the thrust into the motor speed it needs.
+    pub k_f: f64,
 }
 
 /// One evaluation of the controller.
@@ -71,6 +93,19 @@ pub struct AltitudeCommand {
 }
 
 impl AltitudePid {
+    /// The PID for `vehicle` under gravity `g` [m/s²]: its mass, and a thrust limit of
+    /// 4·kF·ω_max².
+    pub fn new(vehicle: &Vehicle, g: f64, gains: AltitudeGains, anti_windup: bool) -> AltitudePid {
+        AltitudePid {
+            gains,
+            mass: vehicle.mass,
+            g,
+            thrust_max: 4.0 * vehicle.motor_thrust(vehicle.omega_max),
+            anti_windup,
+            k_f: vehicle.k_f,
+        }
+    }
+
     /// The command at height `z` [m] and vertical velocity `vz` [m/s], for reference `r` and
     /// integral state `integral` (∫e dt) [m·s].
     #[inline]
@@ -97,6 +132,47 @@ impl AltitudePid {
     }
 }
 
+/// The height reference in `obs`'s target.
+#[inline]
+fn reference(t: &FlatOutput) -> AltitudeRef {
+    AltitudeRef {
+        z: t.pos[2],
+        vz: t.vel[2],
+        az: t.acc[2],
+    }
+}
+
+impl Controller for AltitudePid {
+    /// Equal thrusts on the four motors [N].
+    type Input = Thrusts;
+
+    fn recorded(&self) -> &[Column] {
+        &RECORDED
+    }
+
+    fn states(&self) -> usize {
+        1
+    }
+
+    #[inline]
+    fn command(&self, obs: &Observation<'_>, rate: &mut [f64]) -> Thrusts {
+        let c = self.command(obs.x[0], obs.x[1], &reference(obs.target), obs.state[0]);
+        rate[0] = c.integral_rate;
+        Thrusts::equal(c.thrust)
+    }
+
+    fn record(&self, obs: &Observation<'_>, _input: &Thrusts, out: &mut Vec<f64>) {
+        let c = self.command(obs.x[0], obs.x[1], &reference(obs.target), obs.state[0]);
+        out.push(c.thrust);
+        // ω = sqrt(F/kF) per motor, as `Vehicle::motor_speed`.
+        out.push(((c.thrust / 4.0).max(0.0) / self.k_f).sqrt());
+    }
+
+    fn describe(&self, _segment: usize, target: &FlatOutput) -> String {
+        format!("hold z = {} m", target.pos[2])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,6 +184,7 @@ mod tests {
             g: 9.81,
             thrust_max: 0.03 * 9.81 * 2.0,
             anti_windup: true,
+            k_f: 2.3e-8,
         }
     }
 

@@ -9,9 +9,10 @@
 //! moments u2 = I·(−kR·e_R − kω·e_ω) + ω × I·ω. The mixer turns (u1, u2) into motor thrusts
 //! (clamped at zero) and speeds ω_i = sqrt(F_i/kF), clamped to the motors' speed range.
 
+use super::{Controller, FlatOutput, Observation};
 use crate::lanes::Real;
-use crate::model::quad3d::rotation;
-use crate::model::{Mixer, Quad3d, Vehicle};
+use crate::model::quad3d::{quaternion, rotation, INPUTS, POS, RATES, VEL};
+use crate::model::{Column, Layout, Mixer, Vehicle};
 
 /// Gains of the geometric controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,21 +40,6 @@ impl Default for GeometricGains {
     }
 }
 
-/// The reference at one instant: a point of a flat-output trajectory.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FlatOutput {
-    /// Position [m].
-    pub pos: [f64; 3],
-    /// Velocity [m/s].
-    pub vel: [f64; 3],
-    /// Acceleration [m/s²].
-    pub acc: [f64; 3],
-    /// Yaw [rad].
-    pub yaw: f64,
-    /// Yaw rate [rad/s].
-    pub yaw_rate: f64,
-}
-
 /// The controller's output.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GeometricCommand {
@@ -65,78 +51,89 @@ pub struct GeometricCommand {
     pub omega: [f64; 4],
 }
 
-/// The SE(3) controller for one vehicle.
+/// The SE(3) controller for one vehicle. Its numbers ([`Se3`]) are derived once, when it is
+/// built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Geometric {
-    /// Gains.
-    pub gains: GeometricGains,
-    /// Mass [kg].
-    pub mass: f64,
-    /// Diagonal inertia [kg·m²].
-    pub inertia: [f64; 3],
-    /// Gravity [m/s²].
-    pub g: f64,
-    /// kF [N/(rad/s)²], to turn thrusts into speeds.
-    pub k_f: f64,
-    /// The mixer.
-    pub mixer: Mixer,
-    /// Motor speed limits [rad/s]: commands are clamped to them, as a motor controller does.
-    pub omega_range: (f64, f64),
+    se3: Se3<f64>,
 }
 
 impl Geometric {
-    /// The controller for `vehicle` flown as `model` (same mass, inertia, rotor layout).
-    pub fn new(vehicle: &Vehicle, model: &Quad3d, gains: GeometricGains) -> Geometric {
+    /// The controller for `vehicle` under gravity `g` [m/s²] with rotors in `layout` (its mass,
+    /// inertia, kF, mixer and motor speed range: commands are clamped to that range, as a motor
+    /// controller does).
+    pub fn new(vehicle: &Vehicle, g: f64, layout: Layout, gains: GeometricGains) -> Geometric {
+        let mixer = Mixer::new(vehicle, layout);
         Geometric {
-            gains,
-            mass: model.mass,
-            inertia: model.inertia,
-            g: model.g,
-            k_f: vehicle.k_f,
-            mixer: Mixer::from_rotors(vehicle, &model.rotors),
-            omega_range: model.omega_range,
+            se3: Se3 {
+                kp_pos: gains.kp_pos,
+                kd_pos: gains.kd_pos,
+                kp_att: gains.kp_att,
+                kd_att: gains.kd_att,
+                mass: vehicle.mass,
+                inertia: [vehicle.ixx, vehicle.iyy, vehicle.izz],
+                g,
+                inv_k_f: 1.0 / vehicle.k_f,
+                to_thrusts: std::array::from_fn(|i| {
+                    std::array::from_fn(|j| mixer.to_thrusts[(i, j)])
+                }),
+                omega_min: vehicle.omega_min,
+                omega_max: vehicle.omega_max,
+            },
         }
     }
 
     /// The controller's numbers as [`Se3`] values.
     pub fn se3(&self) -> Se3<f64> {
-        let k = &self.gains;
-        Se3 {
-            kp_pos: k.kp_pos,
-            kd_pos: k.kd_pos,
-            kp_att: k.kp_att,
-            kd_att: k.kd_att,
-            mass: self.mass,
-            inertia: self.inertia,
-            g: self.g,
-            inv_k_f: 1.0 / self.k_f,
-            to_thrusts: std::array::from_fn(|i| {
-                std::array::from_fn(|j| self.mixer.to_thrusts[(i, j)])
-            }),
-            omega_min: self.omega_range.0,
-            omega_max: self.omega_range.1,
-        }
+        self.se3
     }
 
     /// The command for 3D state `x` (see `model::quad3d`) and reference `r`.
+    #[inline]
     pub fn command(&self, x: &[f64], r: &FlatOutput) -> GeometricCommand {
-        let (s, c) = r.yaw.sin_cos();
-        let c = command(
-            &self.se3(),
-            x,
-            &Target {
-                pos: r.pos,
-                vel: r.vel,
-                acc: r.acc,
-                yaw_cos: c,
-                yaw_sin: s,
-                yaw_rate: r.yaw_rate,
-            },
-        );
+        let c = command(&self.se3, x, &Target::from(r));
         GeometricCommand {
             thrust: c.thrust,
             moments: c.moments,
             omega: c.omega,
+        }
+    }
+}
+
+impl Controller for Geometric {
+    /// Commanded motor speeds [rad/s].
+    type Input = [f64; 4];
+
+    fn recorded(&self) -> &[Column] {
+        &INPUTS
+    }
+
+    #[inline]
+    fn command(&self, obs: &Observation<'_>, _rate: &mut [f64]) -> [f64; 4] {
+        command(&self.se3, obs.x, &Target::from(obs.target)).omega
+    }
+
+    fn record(&self, _obs: &Observation<'_>, omega: &[f64; 4], out: &mut Vec<f64>) {
+        out.extend_from_slice(omega);
+    }
+
+    fn describe(&self, _segment: usize, _target: &FlatOutput) -> String {
+        "closed loop (geometric)".into()
+    }
+}
+
+impl From<&FlatOutput> for Target<f64> {
+    /// The point with its yaw as cosine and sine.
+    #[inline]
+    fn from(r: &FlatOutput) -> Target<f64> {
+        let (s, c) = r.yaw.sin_cos();
+        Target {
+            pos: r.pos,
+            vel: r.vel,
+            acc: r.acc,
+            yaw_cos: c,
+            yaw_sin: s,
+            yaw_rate: r.yaw_rate,
         }
     }
 }
@@ -217,12 +214,12 @@ fn norm<T: Real>(a: [T; 3]) -> T {
 pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let m = c.mass;
     let mut f_des: [T; 3] = std::array::from_fn(|i| {
-        let ex = x[i] - r.pos[i];
-        let ev = x[3 + i] - r.vel[i];
+        let ex = x[POS.start + i] - r.pos[i];
+        let ev = x[VEL.start + i] - r.vel[i];
         m * (-(c.kp_pos[i] * ex) - c.kd_pos[i] * ev + r.acc[i])
     });
     f_des[2] = f_des[2] + m * c.g;
-    let rot = rotation(&[x[6], x[7], x[8], x[9]]);
+    let rot = rotation(&quaternion(x));
     let col = |j: usize| [rot[0][j], rot[1][j], rot[2][j]];
     let b3 = col(2);
     let thrust = f_des[0] * b3[0] + f_des[1] * b3[1] + f_des[2] * b3[2];
@@ -240,15 +237,15 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let inv_n2 = T::splat(1.0) / n2;
     let b2_des: [T; 3] = std::array::from_fn(|i| T::select(big2, b2_raw[i] * inv_n2, b1_cur[i]));
     let b1_des = cross(b2_des, b3_des);
-    let rd = [b1_des, b2_des, b3_des]; // columns of R_des
-                                       // S = R_desᵀ·R; e_R = ½·vee(S − Sᵀ) = ½·(S21 − S12, S02 − S20, S10 − S01).
+    // Columns of R_des. S = R_desᵀ·R; e_R = ½·vee(S − Sᵀ) = ½·(S21 − S12, S02 − S20, S10 − S01).
+    let rd = [b1_des, b2_des, b3_des];
     let s = |i: usize, j: usize| rd[i][0] * rot[0][j] + rd[i][1] * rot[1][j] + rd[i][2] * rot[2][j];
     let e_r = [
         (s(2, 1) - s(1, 2)) * 0.5,
         (s(0, 2) - s(2, 0)) * 0.5,
         (s(1, 0) - s(0, 1)) * 0.5,
     ];
-    let w = [x[10], x[11], x[12]];
+    let w = [x[RATES.start], x[RATES.start + 1], x[RATES.start + 2]];
     let e_w = [w[0], w[1], w[2] - r.yaw_rate];
     let inertia = c.inertia;
     let iw = [inertia[0] * w[0], inertia[1] * w[1], inertia[2] * w[2]];

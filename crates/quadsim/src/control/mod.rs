@@ -1,21 +1,33 @@
 //! Flight controllers: what the motors should do, from the state and a reference.
 //!
+//! Every controller implements [`Controller`]: from an [`Observation`] (time, segment, the
+//! plant's state, the controller's own states, the reference's [`FlatOutput`]) it computes the
+//! plant's input, and it says which values a flight records per row. The flight loop
+//! ([`crate::sim::fly`]) runs it inside the right-hand side ([`Timing::Continuous`]: its own
+//! states are then states of the ODE) or at a fixed rate with the command held between ticks
+//! ([`Timing::Periodic`], the way a flight computer does it: its states advance by their rate
+//! times the tick). A controller written outside this crate flies like the built-in ones
+//! (`examples/custom_controller.rs`).
+//!
 //! - [`altitude`]: the 1D altitude PID (thrust saturation, anti-windup);
 //! - [`planar`]: the position → roll → moment cascade for the 2D model;
 //! - [`geometric`]: the SE(3) geometric tracking controller for the 3D model;
+//! - [`open_loop`]: constant commands per segment (the lab's modes).
 //!
-//! Controllers are pure functions of the state, the reference and their own internal state
-//! (an integral), so the same code runs inside the right-hand side (continuous, the way course
-//! labs do it: the integral is then a state of the ODE) or at a fixed rate with the command held
-//! between ticks (the way a flight computer does it). This module never imports `report`.
+//! This module never imports `report` or `sim`.
 
 pub mod altitude;
 pub mod geometric;
+pub mod open_loop;
 pub mod planar;
 
 pub use altitude::{AltitudeGains, AltitudePid, AltitudeRef};
-pub use geometric::{FlatOutput, Geometric, GeometricCommand, GeometricGains};
+pub use geometric::{Geometric, GeometricCommand, GeometricGains};
+pub use open_loop::OpenLoop;
 pub use planar::{Planar, PlanarGains, PlanarRef};
+
+use crate::model::Column;
+pub use crate::reference::FlatOutput;
 
 /// When a controller runs.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -28,4 +40,50 @@ pub enum Timing {
         /// Ticks per second.
         rate_hz: f64,
     },
+}
+
+/// What a controller sees when it computes a command.
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    /// Time [s].
+    pub t: f64,
+    /// The reference's segment (from 0): a waypoint, an open-loop segment.
+    pub segment: usize,
+    /// The plant's state (in the model's order, see [`crate::model::Dynamics::states`]).
+    pub x: &'a [f64],
+    /// The controller's own states ([`Controller::states`] of them; integrals, say).
+    pub state: &'a [f64],
+    /// What to track now.
+    pub target: &'a FlatOutput,
+}
+
+/// A feedback law: the plant's input from an [`Observation`].
+///
+/// `command` is called in the solvers' inner loops when the controller runs inside the
+/// right-hand side, so it should not allocate.
+pub trait Controller {
+    /// The plant's input it commands (the model's [`crate::model::Dynamics::Input`]).
+    type Input: Copy;
+
+    /// Name, label and unit of the values a flight records per row (commanded thrust, motor
+    /// speeds); [`Controller::record`] appends them.
+    fn recorded(&self) -> &[Column];
+
+    /// Number of the controller's own states (integrators), which start at zero.
+    fn states(&self) -> usize {
+        0
+    }
+
+    /// The input for `obs`; writes the rates of the controller's own states into `rate`
+    /// (`states()` values).
+    fn command(&self, obs: &Observation<'_>, rate: &mut [f64]) -> Self::Input;
+
+    /// Appends the values of [`Controller::recorded`] for `obs`, whose command was `input`.
+    fn record(&self, obs: &Observation<'_>, input: &Self::Input, out: &mut Vec<f64>);
+
+    /// A short description of what it does in `segment` with `target`, for error messages
+    /// ("closed loop (geometric)").
+    fn describe(&self, _segment: usize, _target: &FlatOutput) -> String {
+        "closed loop".into()
+    }
 }

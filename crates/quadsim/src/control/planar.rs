@@ -9,7 +9,22 @@
 //! each clamped to [0, kF·ω_max²] per motor. Near hover the lateral loop is the same linear
 //! cascade as the 3D controller's (with the roll sign of the seed's convention).
 
-use crate::model::{Thrusts, Vehicle};
+use super::{Controller, FlatOutput, Observation};
+use crate::model::{Column, Thrusts, Vehicle};
+
+/// What a planar flight records per row: the thrust of each side's motors.
+pub const RECORDED: [Column; 2] = [
+    Column {
+        name: "F_plus",
+        label: "Thrust per +y motor",
+        unit: "N",
+    },
+    Column {
+        name: "F_minus",
+        label: "Thrust per −y motor",
+        unit: "N",
+    },
+];
 
 /// Gains of the planar cascade.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,6 +116,36 @@ impl Planar {
         let plus = (thrust / 4.0 + moment / (4.0 * self.arm)).clamp(0.0, fmax);
         let minus = (thrust / 4.0 - moment / (4.0 * self.arm)).clamp(0.0, fmax);
         Thrusts([plus, plus, minus, minus])
+    }
+}
+
+impl Controller for Planar {
+    /// Per-motor thrusts [N].
+    type Input = Thrusts;
+
+    fn recorded(&self) -> &[Column] {
+        &RECORDED
+    }
+
+    #[inline]
+    fn command(&self, obs: &Observation<'_>, _rate: &mut [f64]) -> Thrusts {
+        let t = obs.target;
+        self.command(
+            obs.x,
+            &PlanarRef {
+                pos: [t.pos[1], t.pos[2]],
+                vel: [t.vel[1], t.vel[2]],
+                acc: [t.acc[1], t.acc[2]],
+            },
+        )
+    }
+
+    fn record(&self, _obs: &Observation<'_>, u: &Thrusts, out: &mut Vec<f64>) {
+        out.extend_from_slice(&[u.0[0], u.0[2]]);
+    }
+
+    fn describe(&self, _segment: usize, _target: &FlatOutput) -> String {
+        "closed loop (planar cascade)".into()
     }
 }
 

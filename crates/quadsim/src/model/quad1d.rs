@@ -1,9 +1,10 @@
-//! The 1D (vertical) quadcopter of the seed lab.
+//! The 1D (vertical) quadcopter of the lab ("ECE 8 Lab 3: Introduction to Quadcopters
+//! (Part 1)", its 1D model; `docs/spec/lab.md`).
 //!
 //! State `x = [z, vz]`: height z [m] (world z up) and vertical velocity vz [m/s].
-//! Equations (seed eq. 5): dz/dt = vz, dvz/dt = (1/m)·ΣF_i − g.
+//! Equations: dz/dt = vz, dvz/dt = (1/m)·ΣF_i − g.
 
-use super::{Column, Ground, Thrusts, Vehicle};
+use super::{Column, Contact, Dynamics, Thrusts, Vehicle};
 
 /// The state components of [`Quad1d`], in order.
 pub const STATE: [Column; 2] = [
@@ -19,24 +20,27 @@ pub const STATE: [Column; 2] = [
     },
 ];
 
+/// Where the ground acts on [`Quad1d`]'s state.
+pub const CONTACT: Contact = Contact {
+    z: 0,
+    vz: 1,
+    stop: &[1],
+    held: 2,
+};
+
 /// The vertical quadcopter: a point mass lifted by four motors against gravity.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quad1d {
-    /// Mass m [kg].
-    pub mass: f64,
-    /// Gravity g [m/s²].
-    pub g: f64,
-    /// Ground contact.
-    pub ground: Ground,
+    mass: f64,
+    g: f64,
 }
 
 impl Quad1d {
-    /// The model of `vehicle` under gravity `g`.
-    pub fn new(vehicle: &Vehicle, g: f64, ground: Ground) -> Quad1d {
+    /// The model of `vehicle` under gravity `g` [m/s²].
+    pub fn new(vehicle: &Vehicle, g: f64) -> Quad1d {
         Quad1d {
             mass: vehicle.mass,
             g,
-            ground,
         }
     }
 
@@ -44,19 +48,24 @@ impl Quad1d {
     pub fn acceleration(&self, total: f64) -> f64 {
         total / self.mass - self.g
     }
+}
 
-    /// Writes dx/dt for state `x` under motor thrusts `u`. With the ground on, a vehicle on or
-    /// below z = 0 that is not moving up and cannot lift off has zero derivative (it rests).
+impl Dynamics for Quad1d {
+    /// Per-motor thrusts [N].
+    type Input = Thrusts;
+
+    fn states(&self) -> &[Column] {
+        &STATE
+    }
+
     #[inline]
-    pub fn deriv(&self, x: &[f64], u: &Thrusts, dx: &mut [f64]) {
-        let a = self.acceleration(u.total());
-        if self.ground == Ground::On && x[0] <= 0.0 && x[1] <= 0.0 && a <= 0.0 {
-            dx[0] = 0.0;
-            dx[1] = 0.0;
-            return;
-        }
+    fn deriv(&self, _t: f64, x: &[f64], u: &Thrusts, dx: &mut [f64]) {
         dx[0] = x[1];
-        dx[1] = a;
+        dx[1] = self.acceleration(u.total());
+    }
+
+    fn contact(&self) -> Option<Contact> {
+        Some(CONTACT)
     }
 }
 
@@ -67,11 +76,16 @@ mod tests {
     #[test]
     fn hover_thrust_balances_weight() {
         let v = Vehicle::crazyflie();
-        let m = Quad1d::new(&v, 9.81, Ground::Off);
+        let m = Quad1d::new(&v, 9.81);
         let mut dx = [1.0; 2];
-        m.deriv(&[3.0, 0.0], &Thrusts::equal(v.mass * 9.81), &mut dx);
+        m.deriv(0.0, &[3.0, 0.0], &Thrusts::equal(v.mass * 9.81), &mut dx);
         assert_eq!(dx, [0.0, 0.0]);
-        m.deriv(&[3.0, 0.5], &Thrusts::equal(1.2 * v.mass * 9.81), &mut dx);
+        m.deriv(
+            0.0,
+            &[3.0, 0.5],
+            &Thrusts::equal(1.2 * v.mass * 9.81),
+            &mut dx,
+        );
         assert_eq!(dx[0], 0.5);
         assert!((dx[1] - 0.2 * 9.81).abs() < 1e-12);
     }
@@ -79,12 +93,16 @@ mod tests {
     #[test]
     fn ground_holds_a_vehicle_that_cannot_lift() {
         let v = Vehicle::crazyflie();
-        let m = Quad1d::new(&v, 9.81, Ground::On);
+        let m = Quad1d::new(&v, 9.81);
+        let c = m.contact().unwrap();
         let mut dx = [1.0; 2];
-        m.deriv(&[0.0, 0.0], &Thrusts::equal(0.5 * v.mass * 9.81), &mut dx);
+        let x = [0.0, 0.0];
+        m.deriv(0.0, &x, &Thrusts::equal(0.5 * v.mass * 9.81), &mut dx);
+        c.apply(&x, &mut dx);
         assert_eq!(dx, [0.0, 0.0]);
         // Enough thrust lifts it off.
-        m.deriv(&[0.0, 0.0], &Thrusts::equal(1.5 * v.mass * 9.81), &mut dx);
+        m.deriv(0.0, &x, &Thrusts::equal(1.5 * v.mass * 9.81), &mut dx);
+        c.apply(&x, &mut dx);
         assert!(dx[1] > 0.0);
     }
 }

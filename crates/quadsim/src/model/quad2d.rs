@@ -1,7 +1,8 @@
-//! The 2D (planar) quadcopter of the seed lab, moving in the y–z plane and rolling by φ about
-//! the body x axis.
+//! The 2D (planar) quadcopter of the lab ("ECE 8 Lab 3: Introduction to Quadcopters (Part 1)",
+//! its 2D model; `docs/spec/lab.md`), moving in the y–z plane and rolling by φ about the body x
+//! axis.
 //!
-//! State `x = [y, z, φ, vy, vz, ωφ]` (as in the seed): positions y, z [m], roll φ [rad],
+//! State `x = [y, z, φ, vy, vz, ωφ]` (the handout's order): positions y, z [m], roll φ [rad],
 //! velocities vy, vz [m/s], roll rate ωφ [rad/s]. Equations:
 //!
 //! - dvy/dt = −(1/m)·ΣF_i·sin φ
@@ -13,7 +14,7 @@
 //! +y side up and rolls the body positively about x (which tilts the thrust toward −y, hence the
 //! sign of dvy/dt), so M_φ = L·((F1 + F2) − (F3 + F4)).
 
-use super::{Column, Ground, Thrusts, Vehicle};
+use super::{Column, Contact, Dynamics, Thrusts, Vehicle};
 
 /// The state components of [`Quad2d`], in order.
 pub const STATE: [Column; 6] = [
@@ -49,30 +50,31 @@ pub const STATE: [Column; 6] = [
     },
 ];
 
+/// Where the ground acts on [`Quad2d`]'s state.
+pub const CONTACT: Contact = Contact {
+    z: 1,
+    vz: 4,
+    stop: &[3, 4, 5],
+    held: 6,
+};
+
 /// The planar quadcopter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quad2d {
-    /// Mass m [kg].
-    pub mass: f64,
-    /// Roll inertia Ixx [kg·m²].
-    pub ixx: f64,
-    /// Arm length L [m].
-    pub arm: f64,
-    /// Gravity g [m/s²].
-    pub g: f64,
-    /// Ground contact.
-    pub ground: Ground,
+    mass: f64,
+    ixx: f64,
+    arm: f64,
+    g: f64,
 }
 
 impl Quad2d {
-    /// The model of `vehicle` under gravity `g`.
-    pub fn new(vehicle: &Vehicle, g: f64, ground: Ground) -> Quad2d {
+    /// The model of `vehicle` under gravity `g` [m/s²].
+    pub fn new(vehicle: &Vehicle, g: f64) -> Quad2d {
         Quad2d {
             mass: vehicle.mass,
             ixx: vehicle.ixx,
             arm: vehicle.arm,
             g,
-            ground,
         }
     }
 
@@ -81,24 +83,30 @@ impl Quad2d {
         let f = u.0;
         self.arm * ((f[0] + f[1]) - (f[2] + f[3]))
     }
+}
 
-    /// Writes dx/dt for state `x` under motor thrusts `u`. With the ground on, a vehicle on or
-    /// below z = 0 that is not moving up and cannot lift off rests (zero derivative).
+impl Dynamics for Quad2d {
+    /// Per-motor thrusts [N] (motors 1, 2 on the +y side, 3, 4 on the −y side).
+    type Input = Thrusts;
+
+    fn states(&self) -> &[Column] {
+        &STATE
+    }
+
     #[inline]
-    pub fn deriv(&self, x: &[f64], u: &Thrusts, dx: &mut [f64]) {
+    fn deriv(&self, _t: f64, x: &[f64], u: &Thrusts, dx: &mut [f64]) {
         let total = u.total();
         let (s, c) = x[2].sin_cos();
-        let az = -self.g + total * c / self.mass;
-        if self.ground == Ground::On && x[1] <= 0.0 && x[4] <= 0.0 && az <= 0.0 {
-            dx.fill(0.0);
-            return;
-        }
         dx[0] = x[3];
         dx[1] = x[4];
         dx[2] = x[5];
         dx[3] = -total * s / self.mass;
-        dx[4] = az;
+        dx[4] = -self.g + total * c / self.mass;
         dx[5] = self.moment(u) / self.ixx;
+    }
+
+    fn contact(&self) -> Option<Contact> {
+        Some(CONTACT)
     }
 }
 
@@ -109,20 +117,20 @@ mod tests {
     #[test]
     fn level_hover_is_an_equilibrium() {
         let v = Vehicle::crazyflie();
-        let m = Quad2d::new(&v, 9.81, Ground::Off);
+        let m = Quad2d::new(&v, 9.81);
         let mut dx = [1.0; 6];
-        m.deriv(&[0.0; 6], &Thrusts::equal(v.mass * 9.81), &mut dx);
+        m.deriv(0.0, &[0.0; 6], &Thrusts::equal(v.mass * 9.81), &mut dx);
         assert_eq!(dx, [0.0; 6]);
     }
 
     #[test]
     fn more_thrust_on_plus_y_side_rolls_positive_and_drifts_minus_y() {
         let v = Vehicle::crazyflie();
-        let m = Quad2d::new(&v, 9.81, Ground::Off);
+        let m = Quad2d::new(&v, 9.81);
         let w = v.mass * 9.81 / 4.0;
         let u = Thrusts([1.1 * w, 1.1 * w, 0.9 * w, 0.9 * w]);
         let mut dx = [0.0; 6];
-        m.deriv(&[0.0, 0.0, 0.1, 0.0, 0.0, 0.0], &u, &mut dx);
+        m.deriv(0.0, &[0.0, 0.0, 0.1, 0.0, 0.0, 0.0], &u, &mut dx);
         assert!((dx[5] - v.arm * 0.4 * w / v.ixx).abs() < 1e-9);
         assert!(dx[3] < 0.0, "tilted by +φ, the thrust pushes toward −y");
     }

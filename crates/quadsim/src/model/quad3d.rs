@@ -27,11 +27,13 @@
 //! time scales of interest (the motors then follow their command at once), or keep them on
 //! with the preset's τm; a fixed-step method needs a step below about 2·τm to stay stable.
 
+use std::ops::Range;
+
 use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector4};
 
 use crate::lanes::Real;
 
-use super::{Column, Ground, Thrusts, Vehicle};
+use super::{Column, Contact, Dynamics, Thrusts, Vehicle};
 
 macro_rules! col {
     ($n:expr, $l:expr, $u:expr) => {
@@ -43,8 +45,24 @@ macro_rules! col {
     };
 }
 
-/// The 13 rigid-body state components, in order.
-pub const STATE: [Column; 13] = [
+/// Position x, y, z [m] in the state.
+pub const POS: Range<usize> = 0..3;
+/// Velocity vx, vy, vz [m/s] (world frame) in the state.
+pub const VEL: Range<usize> = 3..6;
+/// Attitude quaternion qw, qx, qy, qz (scalar first, body → world) in the state.
+pub const QUAT: Range<usize> = 6..10;
+/// Body rates p, q, r [rad/s] in the state.
+pub const RATES: Range<usize> = 10..13;
+/// Motor speeds ω1..ω4 [rad/s] in the state, with motor dynamics on.
+pub const MOTORS: Range<usize> = 13..17;
+/// State dimension of the rigid body alone (motor dynamics off).
+pub const RIGID_DIM: usize = 10 + 3;
+/// State dimension with motor dynamics on.
+pub const FULL_DIM: usize = RIGID_DIM + 4;
+
+/// The state components, in order: the 13 of the rigid body, then the motor speeds (present
+/// with motor dynamics on).
+pub const COLUMNS: [Column; FULL_DIM] = [
     col!("x", "Position x", "m"),
     col!("y", "Position y", "m"),
     col!("z", "Height z", "m"),
@@ -58,15 +76,28 @@ pub const STATE: [Column; 13] = [
     col!("p", "Roll rate p", "rad/s"),
     col!("q", "Pitch rate q", "rad/s"),
     col!("r", "Yaw rate r", "rad/s"),
-];
-
-/// The motor-speed components appended with motor dynamics on.
-pub const MOTORS: [Column; 4] = [
     col!("w1", "Motor speed ω1", "rad/s"),
     col!("w2", "Motor speed ω2", "rad/s"),
     col!("w3", "Motor speed ω3", "rad/s"),
     col!("w4", "Motor speed ω4", "rad/s"),
 ];
+
+/// The model's input: commanded motor speeds, as a flight records them.
+pub const INPUTS: [Column; 4] = [
+    col!("w1_cmd", "Commanded motor speed ω1", "rad/s"),
+    col!("w2_cmd", "Commanded motor speed ω2", "rad/s"),
+    col!("w3_cmd", "Commanded motor speed ω3", "rad/s"),
+    col!("w4_cmd", "Commanded motor speed ω4", "rad/s"),
+];
+
+/// Where the ground acts on the 3D state: z, vz; a landing stops the velocities and body rates;
+/// a resting vehicle holds the rigid-body state (the motors keep their dynamics).
+pub const CONTACT: Contact = Contact {
+    z: POS.start + 2,
+    vz: VEL.start + 2,
+    stop: &[3, 4, 5, 10, 11, 12],
+    held: RIGID_DIM,
+};
 
 /// Where the rotors sit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -144,136 +175,138 @@ impl Mixer {
     }
 }
 
-/// The 3D quadcopter model.
+/// The 3D quadcopter model. Its numbers ([`Plant`]) are derived once, when it is built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quad3d {
-    /// Mass [kg].
-    pub mass: f64,
-    /// Diagonal inertia (Ixx, Iyy, Izz) [kg·m²].
-    pub inertia: [f64; 3],
-    /// Gravity [m/s²].
-    pub g: f64,
-    /// kF [N/(rad/s)²].
-    pub k_f: f64,
-    /// kM [N·m/(rad/s)²].
-    pub k_m: f64,
-    /// Rotor positions (x, y) [m].
-    pub rotors: [[f64; 2]; 4],
-    /// Motor lag: `Some(τm)` [s] adds the four motor speeds to the state.
-    pub motor_lag: Option<f64>,
-    /// Motor speed limits [rad/s].
-    pub omega_range: (f64, f64),
-    /// Linear body-frame drag coefficients [N/(m/s)].
-    pub drag: [f64; 3],
-    /// Ground contact.
-    pub ground: Ground,
+    plant: Plant<f64>,
 }
 
 impl Quad3d {
-    /// The model of `vehicle`: `layout`, motor dynamics on or off, no drag.
-    pub fn new(
-        vehicle: &Vehicle,
-        g: f64,
-        layout: Layout,
-        motor_dynamics: bool,
-        ground: Ground,
-    ) -> Quad3d {
+    /// The model of `vehicle` under gravity `g` [m/s²]: rotors in `layout`, motor dynamics on
+    /// (the four motor speeds are states, lagging their command by the vehicle's time constant)
+    /// or off (the motors follow their command at once), no drag.
+    pub fn new(vehicle: &Vehicle, g: f64, layout: Layout, motor_dynamics: bool) -> Quad3d {
+        let inertia = [vehicle.ixx, vehicle.iyy, vehicle.izz];
         Quad3d {
-            mass: vehicle.mass,
-            inertia: [vehicle.ixx, vehicle.iyy, vehicle.izz],
-            g,
-            k_f: vehicle.k_f,
-            k_m: vehicle.k_m,
-            rotors: layout.rotor_positions(vehicle.arm),
-            motor_lag: motor_dynamics.then_some(vehicle.motor_time_constant),
-            omega_range: (vehicle.omega_min, vehicle.omega_max),
-            drag: [0.0; 3],
-            ground,
+            plant: Plant {
+                inv_mass: 1.0 / vehicle.mass,
+                inertia,
+                inv_inertia: inertia.map(|i| 1.0 / i),
+                g,
+                k_f: vehicle.k_f,
+                k_m: vehicle.k_m,
+                rotors: layout.rotor_positions(vehicle.arm),
+                inv_tau_m: 1.0
+                    / if motor_dynamics {
+                        vehicle.motor_time_constant
+                    } else {
+                        1.0
+                    },
+                omega_min: vehicle.omega_min,
+                omega_max: vehicle.omega_max,
+                drag: [0.0; 3],
+                motor_lag: motor_dynamics,
+                drag_on: false,
+                ground: false,
+            },
         }
     }
 
-    /// State dimension: 13, or 17 with motor dynamics.
-    pub fn dim(&self) -> usize {
-        if self.motor_lag.is_some() {
-            17
-        } else {
-            13
-        }
+    /// The same model with linear body-frame drag coefficients `drag` [N/(m/s)] (zero: none).
+    pub fn with_drag(mut self, drag: [f64; 3]) -> Quad3d {
+        self.plant.drag = drag;
+        self.plant.drag_on = drag != [0.0; 3];
+        self
     }
 
-    /// The state's columns.
-    pub fn columns(&self) -> Vec<Column> {
-        let mut c = STATE.to_vec();
-        if self.motor_lag.is_some() {
-            c.extend_from_slice(&MOTORS);
-        }
-        c
+    /// The model's numbers (the ground flag is off: the flight loop applies the contact rule).
+    pub fn plant(&self) -> &Plant<f64> {
+        &self.plant
     }
 
-    /// A state at rest at `position` with identity attitude; motors (if modelled) at `omega`.
+    /// Whether the motor speeds are states (17 components) rather than following the command.
+    pub fn motor_dynamics(&self) -> bool {
+        self.plant.motor_lag
+    }
+
+    /// Whether drag is modelled.
+    pub fn drag(&self) -> bool {
+        self.plant.drag_on
+    }
+
+    /// A state at rest at `position` [m] with identity attitude; motors (if modelled) at
+    /// `omega` [rad/s].
     pub fn rest_state(&self, position: [f64; 3], omega: f64) -> Vec<f64> {
         let mut x = vec![0.0; self.dim()];
-        x[..3].copy_from_slice(&position);
-        x[6] = 1.0;
-        if self.motor_lag.is_some() {
-            x[13..17].fill(omega);
+        x[POS].copy_from_slice(&position);
+        x[QUAT.start] = 1.0;
+        if self.plant.motor_lag {
+            x[MOTORS].fill(omega);
         }
         x
     }
 
     /// Rotation body → world of the (normalised) attitude in `x`.
     pub fn rotation(x: &[f64]) -> Matrix3<f64> {
-        let r = rotation(&[x[6], x[7], x[8], x[9]]);
+        let r = rotation(&quaternion(x));
         Matrix3::from_fn(|i, j| r[i][j])
-    }
-
-    /// The parameters as [`Plant`] values.
-    pub fn plant(&self) -> Plant<f64> {
-        Plant {
-            inv_mass: 1.0 / self.mass,
-            inertia: self.inertia,
-            inv_inertia: self.inertia.map(|i| 1.0 / i),
-            g: self.g,
-            k_f: self.k_f,
-            k_m: self.k_m,
-            rotors: self.rotors,
-            inv_tau_m: 1.0 / self.motor_lag.unwrap_or(1.0),
-            omega_min: self.omega_range.0,
-            omega_max: self.omega_range.1,
-            drag: self.drag,
-            motor_lag: self.motor_lag.is_some(),
-            drag_on: self.drag != [0.0; 3],
-            ground: self.ground == Ground::On,
-        }
-    }
-
-    /// Writes dx/dt for state `x` under commanded motor speeds `omega_cmd` [rad/s].
-    #[inline]
-    pub fn deriv(&self, x: &[f64], omega_cmd: &[f64; 4], dx: &mut [f64]) {
-        deriv(&self.plant(), x, omega_cmd, dx);
     }
 
     /// Rescales the quaternion in `x` to unit norm (a projection for fixed-step methods).
     pub fn normalize(x: &mut [f64]) {
-        Self::normalize_at(x, 6);
-    }
-
-    /// Rescales the four components of `x` from `qi` on to unit norm.
-    pub fn normalize_at(x: &mut [f64], qi: usize) {
-        normalize(&mut x[qi..qi + 4]);
+        normalize(&mut x[QUAT]);
     }
 
     /// Roll, pitch, yaw [rad] (Z-Y-X Euler angles) of the attitude in `x`.
     pub fn euler_angles(x: &[f64]) -> [f64; 3] {
-        let (r, p, y) =
-            UnitQuaternion::from_quaternion(Quaternion::new(x[6], x[7], x[8], x[9])).euler_angles();
+        let [w, i, j, k] = quaternion(x);
+        let (r, p, y) = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k)).euler_angles();
         [r, p, y]
     }
 }
 
+impl Dynamics for Quad3d {
+    /// Commanded motor speeds [rad/s], clamped to the motors' range.
+    type Input = [f64; 4];
+
+    fn states(&self) -> &[Column] {
+        if self.plant.motor_lag {
+            &COLUMNS
+        } else {
+            &COLUMNS[..RIGID_DIM]
+        }
+    }
+
+    #[inline]
+    fn deriv(&self, _t: f64, x: &[f64], omega_cmd: &[f64; 4], dx: &mut [f64]) {
+        deriv(&self.plant, x, omega_cmd, dx);
+    }
+
+    fn contact(&self) -> Option<Contact> {
+        Some(CONTACT)
+    }
+
+    fn project(&self, x: &mut [f64]) {
+        Quad3d::normalize(x);
+    }
+}
+
+/// The attitude quaternion (qw, qx, qy, qz) in the state `x`.
+#[inline(always)]
+pub fn quaternion<T: Copy>(x: &[T]) -> [T; 4] {
+    [
+        x[QUAT.start],
+        x[QUAT.start + 1],
+        x[QUAT.start + 2],
+        x[QUAT.start + 3],
+    ]
+}
+
 /// The model's numbers in a [`Real`] type: `f64` for one vehicle, [`crate::lanes::Lanes`] for
 /// many side by side (see [`Quad3d`] for their meaning and units). The flags are the model's
-/// structure, shared by all lanes. Divisions are slow, so the model keeps reciprocals.
+/// structure, shared by all lanes. Divisions are slow, so the model keeps reciprocals. With
+/// `ground` set, [`deriv`] applies the ground's contact rule itself (the SIMD batch does; a
+/// single flight leaves it to the flight loop, which computes the same).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plant<T> {
     /// 1/mass [1/kg].
@@ -341,9 +374,9 @@ pub fn normalize<T: Real>(q: &mut [T]) {
 pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
     let cmd = omega_cmd.map(|w| w.max(p.omega_min).min(p.omega_max));
     let omega: [T; 4] = if p.motor_lag {
-        let w = [x[13], x[14], x[15], x[16]];
+        let w: [T; 4] = std::array::from_fn(|i| x[MOTORS.start + i]);
         for i in 0..4 {
-            dx[13 + i] = (cmd[i] - w[i]) * p.inv_tau_m;
+            dx[MOTORS.start + i] = (cmd[i] - w[i]) * p.inv_tau_m;
         }
         w
     } else {
@@ -359,7 +392,7 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
         ty = ty - p.rotors[i][0] * f;
         tz = tz + p.k_m * SPIN[i] * omega[i] * omega[i];
     }
-    let r = rotation(&[x[6], x[7], x[8], x[9]]);
+    let r = rotation(&quaternion(x));
     let mut fb = [zero, zero, thrust];
     if p.drag_on {
         for j in 0..3 {
@@ -391,10 +424,14 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
     dx[11] = (ty - (ixx - izz) * wp * wr) * jy;
     dx[12] = (tz - (iyy - ixx) * wp * wq) * jz;
     if p.ground {
-        // Resting on the ground: the contact holds position, velocity and attitude.
-        let rest = T::and(T::and(x[2].le(zero), x[5].le(zero)), acc[2].le(zero));
+        // Resting on the ground: the contact holds position, velocity and attitude
+        // (`Contact::apply` with `CONTACT`, lane by lane).
+        let rest = T::and(
+            T::and(x[CONTACT.z].le(zero), x[CONTACT.vz].le(zero)),
+            acc[2].le(zero),
+        );
         if T::any(rest) {
-            for d in &mut dx[..13] {
+            for d in &mut dx[..CONTACT.held] {
                 *d = T::select(rest, zero, *d);
             }
         }
@@ -433,10 +470,10 @@ mod tests {
         let v = Vehicle::crazyflie();
         let w = v.hover_speed(9.81);
         for lag in [false, true] {
-            let m = Quad3d::new(&v, 9.81, Layout::X, lag, Ground::Off);
+            let m = Quad3d::new(&v, 9.81, Layout::X, lag);
             let x = m.rest_state([1.0, 2.0, 3.0], w);
             let mut dx = vec![1.0; m.dim()];
-            m.deriv(&x, &[w; 4], &mut dx);
+            m.deriv(0.0, &x, &[w; 4], &mut dx);
             assert!(dx.iter().all(|d| d.abs() < 1e-12), "{dx:?}");
         }
     }
@@ -444,12 +481,12 @@ mod tests {
     #[test]
     fn speed_limits_clamp_the_command() {
         let v = Vehicle::crazyflie();
-        let m = Quad3d::new(&v, 9.81, Layout::X, false, Ground::Off);
+        let m = Quad3d::new(&v, 9.81, Layout::X, false);
         let x = m.rest_state([0.0; 3], 0.0);
         let mut a = vec![0.0; 13];
         let mut b = vec![0.0; 13];
-        m.deriv(&x, &[5000.0; 4], &mut a);
-        m.deriv(&x, &[2500.0; 4], &mut b);
+        m.deriv(0.0, &x, &[5000.0; 4], &mut a);
+        m.deriv(0.0, &x, &[2500.0; 4], &mut b);
         assert_eq!(a, b);
         assert!((a[5] - (4.0 * 2.3e-8 * 2500.0f64.powi(2) / 0.03 - 9.81)).abs() < 1e-12);
     }

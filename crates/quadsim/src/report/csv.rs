@@ -4,8 +4,22 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{write_atomic, WriteError};
+use super::{write_atomic, DataFormat, OutputError, RunInfo, WriteError};
 use crate::trajectory::Trajectory;
+
+/// CSV as a [`DataFormat`]: [`to_csv`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Csv;
+
+impl DataFormat for Csv {
+    fn extension(&self) -> &'static str {
+        "csv"
+    }
+
+    fn encode(&self, _run: &RunInfo<'_>, traj: &Trajectory) -> Result<Vec<u8>, OutputError> {
+        Ok(to_csv(traj).into_bytes())
+    }
+}
 
 /// The CSV text of a trajectory: `t [s],<state columns>`.
 pub fn to_csv(traj: &Trajectory) -> String {

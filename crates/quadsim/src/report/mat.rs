@@ -12,7 +12,96 @@
 
 use std::path::Path;
 
-use super::{write_atomic, write_atomic_with, WriteError};
+use super::{write_atomic, write_atomic_with, DataFormat, OutputError, RunInfo, WriteError};
+use crate::trajectory::Trajectory;
+
+/// How a trajectory's matrices are laid out in a MAT-file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// Time down the rows: `t` rows×1, `x` rows×states, `u` rows×inputs (what MATLAB's `ode45`
+    /// returns).
+    TimeDown,
+    /// Time across the columns: `t` 1×rows, `x` states×rows, `u` inputs×rows (what a MATLAB
+    /// forward-Euler loop that fills `x(:, k)` builds).
+    TimeAcross,
+}
+
+/// A trajectory as a MAT-file [`DataFormat`]: `t`, `x`, `u` (when the run records inputs) in
+/// `layout`, then the run's parameters as the struct `params_name`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrajectoryMat {
+    /// Matrix layout.
+    pub layout: Layout,
+    /// Name of the parameters struct ("params", "info").
+    pub params_name: &'static str,
+}
+
+impl TrajectoryMat {
+    /// The MAT-file of `traj` with `run`'s description and parameters.
+    pub fn file(&self, run: &RunInfo<'_>, traj: &Trajectory) -> MatFile {
+        let (n, d, k) = (traj.len(), traj.dim(), traj.input_columns.len());
+        let mut m = MatFile::new(run.description);
+        match self.layout {
+            Layout::TimeAcross => {
+                m.push("t", MatValue::row(&traj.t));
+                // states × rows, column-major: the row-major trajectory buffer is exactly that.
+                m.push(
+                    "x",
+                    MatValue::Double {
+                        rows: d,
+                        cols: n,
+                        data: traj.x.clone(),
+                    },
+                );
+                if k > 0 {
+                    m.push(
+                        "u",
+                        MatValue::Double {
+                            rows: k,
+                            cols: n,
+                            data: traj.u.clone(),
+                        },
+                    );
+                }
+            }
+            Layout::TimeDown => {
+                m.push("t", MatValue::column(&traj.t));
+                m.push(
+                    "x",
+                    MatValue::Double {
+                        rows: n,
+                        cols: d,
+                        data: traj.x_column_major(),
+                    },
+                );
+                if k > 0 {
+                    m.push(
+                        "u",
+                        MatValue::Double {
+                            rows: n,
+                            cols: k,
+                            data: (0..k)
+                                .flat_map(|j| traj.u.iter().skip(j).step_by(k).copied())
+                                .collect(),
+                        },
+                    );
+                }
+            }
+        }
+        m.push(self.params_name, run.params.clone());
+        m
+    }
+}
+
+impl DataFormat for TrajectoryMat {
+    fn extension(&self) -> &'static str {
+        "mat"
+    }
+
+    fn encode(&self, run: &RunInfo<'_>, traj: &Trajectory) -> Result<Vec<u8>, OutputError> {
+        Ok(self.file(run, traj).to_bytes()?)
+    }
+}
 
 // Data types (Table 1-1 of the format description).
 const MI_INT8: u32 = 1;

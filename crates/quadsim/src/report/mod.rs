@@ -1,16 +1,87 @@
 //! Reports: trajectories become figures (PNG, SVG), MATLAB `.mat` files and CSV.
 //!
-//! Every file is written whole or not at all: the bytes go to a temporary file in the target's
-//! folder, which is then renamed over the target. A failure leaves no partial file behind.
+//! One seam for every output: a run's files are rendered in memory as [`Artifact`]s — data
+//! files by a [`DataFormat`] ([`csv::Csv`], [`mat::TrajectoryMat`]), figures by
+//! [`figure::render_all`] from layouts built from the trajectory ([`layouts`]) — and then
+//! written by [`write_all`], each file whole or not at all: the bytes go to a temporary file in
+//! the target's folder, which is then renamed over the target. A failure leaves no partial file
+//! behind. Adding a data format is one type implementing [`DataFormat`].
+//!
+//! Rendering figures needs the default cargo feature `figures` (plotters); without it the
+//! figure types exist and rendering one is an error.
 
 pub mod csv;
 pub mod figure;
-pub mod glyphs;
+#[cfg(feature = "figures")]
+mod glyphs;
+pub mod layouts;
 pub mod mat;
+#[cfg(feature = "figures")]
+mod render;
+pub mod scenario;
 
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+use crate::trajectory::Trajectory;
+
+/// A file rendered in memory: its name in the output folder and its bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Artifact {
+    /// File name (no folder).
+    pub name: String,
+    /// Contents.
+    pub bytes: Vec<u8>,
+}
+
+/// What a data format is told about a run besides its trajectory.
+#[derive(Debug, Clone, Copy)]
+pub struct RunInfo<'a> {
+    /// File stem ("exercise1_ascend_euler", a scenario's name).
+    pub stem: &'a str,
+    /// A line describing the run (a MAT-file's header text).
+    pub description: &'a str,
+    /// The run's parameters as named values (a MAT-file's struct).
+    pub params: &'a mat::MatValue,
+}
+
+/// A data file format for trajectories: one file per run, `STEM.EXT`.
+pub trait DataFormat {
+    /// File extension ("csv", "mat").
+    fn extension(&self) -> &'static str;
+    /// The file's bytes.
+    fn encode(&self, run: &RunInfo<'_>, traj: &Trajectory) -> Result<Vec<u8>, OutputError>;
+}
+
+/// Appends one file per format for a run to `out`.
+pub fn render_data(
+    run: &RunInfo<'_>,
+    traj: &Trajectory,
+    formats: &[&dyn DataFormat],
+    out: &mut Vec<Artifact>,
+) -> Result<(), OutputError> {
+    for f in formats {
+        out.push(Artifact {
+            name: format!("{}.{}", run.stem, f.extension()),
+            bytes: f.encode(run, traj)?,
+        });
+    }
+    Ok(())
+}
+
+/// Creates `dir` and writes every artifact into it, each atomically, in order; returns the
+/// paths written.
+pub fn write_all(dir: &Path, files: &[Artifact]) -> Result<Vec<PathBuf>, OutputError> {
+    create_out_dir(dir)?;
+    let mut written = Vec::with_capacity(files.len());
+    for f in files {
+        let path = dir.join(&f.name);
+        write_atomic(&path, &f.bytes)?;
+        written.push(path);
+    }
+    Ok(written)
+}
 
 /// A file that could not be written.
 #[derive(Debug, thiserror::Error)]

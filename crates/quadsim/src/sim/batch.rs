@@ -4,8 +4,8 @@
 //! of [`lanes`] at once, each flight in one lane of every number (see [`crate::lanes`]): the
 //! geometric controller at its fixed rate, the command held between ticks, forward Euler or
 //! RK4 steps in place, the projection after each step. It computes exactly what
-//! [`simulate_3d`](super::flight3d::simulate_3d) computes for each flight (the same operations
-//! in the same order, lane by lane, so bitwise the same rows), without building a trajectory:
+//! [`fly`](super::fly) computes for each flight (the same operations in the same order, lane by
+//! lane, so bitwise the same rows), without building a trajectory:
 //! each recorded row goes to a callback. Nothing is allocated per step or per tick.
 //!
 //! The instruction set is chosen at run time: AVX2 with 4 lanes where the CPU has it, else the
@@ -15,13 +15,16 @@
 //! batch`: 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core; with AVX-512 the
 //! compiler moves lanes with gathers and scatters, which that CPU runs slowly).
 
-use super::flight3d::Flight3d;
-use super::{check_timing, check_x0, euler_steps, Method, SimError};
+use super::{check_timing, check_x0, euler_steps, Flight, Method, SimError};
 use crate::control::geometric::{command, Se3, Target};
-use crate::control::Timing;
+use crate::control::{Geometric, Timing};
 use crate::lanes::{flat, flat_mut, Lanes, Real};
-use crate::mission::Reference;
-use crate::model::quad3d::{deriv, normalize, Plant};
+use crate::model::quad3d::{deriv, normalize, Plant, CONTACT, QUAT};
+use crate::model::{Dynamics, Ground, Quad3d};
+use crate::reference::Reference;
+
+/// A closed-loop 3D flight under the geometric controller: what the batch flies.
+pub type Flight3d = Flight<Quad3d, Geometric>;
 
 /// Why flights cannot fly side by side.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -47,11 +50,11 @@ fn difference(a: &Flight3d, b: &Flight3d) -> Option<&'static str> {
         Some("the controller rate")
     } else if a.reference.boundaries() != b.reference.boundaries() {
         Some("the reference's segment times")
-    } else if a.model.motor_lag.is_some() != b.model.motor_lag.is_some() {
+    } else if a.model.motor_dynamics() != b.model.motor_dynamics() {
         Some("motor dynamics")
-    } else if (a.model.drag != [0.0; 3]) != (b.model.drag != [0.0; 3]) {
+    } else if a.model.drag() != b.model.drag() {
         Some("drag (on or off)")
-    } else if a.model.ground != b.model.ground {
+    } else if a.ground != b.ground {
         Some("ground contact")
     } else {
         None
@@ -60,8 +63,7 @@ fn difference(a: &Flight3d, b: &Flight3d) -> Option<&'static str> {
 
 /// Checks that `flights` can fly side by side with `method`: a fixed-step method, a controller
 /// at a fixed rate, and the same rate, segment times, motor dynamics, drag (on or off) and
-/// ground in every flight; each flight valid as [`simulate_3d`](super::flight3d::simulate_3d)
-/// checks it. Masses, inertias, gains, references, initial states and the like may differ.
+/// ground in every flight; each flight valid as [`fly`](super::fly) checks it. Masses, inertias, gains, references, initial states and the like may differ.
 pub fn batchable(flights: &[Flight3d], method: &Method) -> Result<(), BatchError> {
     if matches!(method, Method::Ode45(_)) {
         return Err(BatchError::Adaptive);
@@ -75,7 +77,7 @@ pub fn batchable(flights: &[Flight3d], method: &Method) -> Result<(), BatchError
         f.reference
             .validate()
             .map_err(|e| invalid(SimError::from(e)))?;
-        check_x0(&f.model.columns(), &f.x0).map_err(invalid)?;
+        check_x0(f.model.states(), &f.x0).map_err(invalid)?;
         check_timing(&f.timing).map_err(invalid)?;
         if let Some(what) = difference(&flights[0], f) {
             return Err(BatchError::Differs(i + 1, what));
@@ -120,11 +122,10 @@ pub fn lanes() -> usize {
 }
 
 /// Flies `flights` (checked by [`batchable`]) with `method` and calls `row(i, t, x, u)` for
-/// every row [`simulate_3d`](super::flight3d::simulate_3d) would record for flight `i` (time,
-/// state, commanded motor speeds), in time order for each flight; flights of one group of
-/// lanes interleave. Returns per flight whether it flew to the end: `false` where a state
-/// turned non-finite (where `simulate_3d` returns a solver error); such a flight's rows stop
-/// before that state.
+/// every row [`fly`](super::fly) would record for flight `i` (time, state, commanded motor
+/// speeds), in time order for each flight; flights of one group of lanes interleave. Returns
+/// per flight whether it flew to the end: `false` where a state turned non-finite (where `fly`
+/// returns a solver error); such a flight's rows stop before that state.
 pub fn simulate_3d_batch(
     flights: &[Flight3d],
     method: &Method,
@@ -200,15 +201,6 @@ fn gather<const N: usize, S>(items: &[S], f: impl Fn(&S) -> f64) -> Lanes<N> {
     Lanes::from_fn(|i| f(&items[i.min(items.len() - 1)]))
 }
 
-/// The reference the controller of a flight sees at `t` in segment `seg` (a waypoint's hold is
-/// its segment's; as in `simulate_3d`).
-fn target_at(r: &Reference, bounds: &[f64], seg: usize, t: f64) -> crate::control::FlatOutput {
-    match r {
-        Reference::Waypoints(_) => r.at(0.5 * (bounds[seg] + bounds[seg + 1])),
-        _ => r.at(t),
-    }
-}
-
 /// Up to N flights, one per lane, with the state dimension fixed at compile time (so that
 /// each loop over the state unrolls into whole-vector operations).
 #[inline(always)]
@@ -218,23 +210,24 @@ fn fly_group<const N: usize>(
     emit: &mut impl Emit,
     ok: &mut [bool],
 ) {
-    if flights[0].model.dim() == 17 {
-        fly::<N, 17>(flights, method, emit, ok)
+    use crate::model::quad3d::{FULL_DIM, RIGID_DIM};
+    if flights[0].model.motor_dynamics() {
+        fly_lanes::<N, FULL_DIM>(flights, method, emit, ok)
     } else {
-        fly::<N, 13>(flights, method, emit, ok)
+        fly_lanes::<N, RIGID_DIM>(flights, method, emit, ok)
     }
 }
 
 /// Up to N flights of state dimension D, one per lane.
 #[inline(always)]
-fn fly<const N: usize, const D: usize>(
+fn fly_lanes<const N: usize, const D: usize>(
     flights: &[Flight3d],
     method: &Method,
     emit: &mut impl Emit,
     ok: &mut [bool],
 ) {
     let count = flights.len();
-    let plants: Vec<Plant<f64>> = flights.iter().map(|f| f.model.plant()).collect();
+    let plants: Vec<Plant<f64>> = flights.iter().map(|f| *f.model.plant()).collect();
     let ctrls: Vec<Se3<f64>> = flights.iter().map(|f| f.controller.se3()).collect();
     let p0 = plants[0];
     let plant: Plant<Lanes<N>> = Plant {
@@ -253,7 +246,9 @@ fn fly<const N: usize, const D: usize>(
         drag: std::array::from_fn(|j| gather(&plants, |p| p.drag[j])),
         motor_lag: p0.motor_lag,
         drag_on: p0.drag_on,
-        ground: p0.ground,
+        // The contact rule inside the right-hand side, lane by lane (`fly` applies the same
+        // rule around the model's free-flight derivative).
+        ground: flights[0].ground == Ground::On,
     };
     let ctrl: Se3<Lanes<N>> = Se3 {
         kp_pos: std::array::from_fn(|j| gather(&ctrls, |c| c.kp_pos[j])),
@@ -289,7 +284,7 @@ fn fly<const N: usize, const D: usize>(
         let mut sc = [(0.0, 0.0); N];
         let m = if same_reference { 1 } else { count };
         for lane in 0..m {
-            fl[lane] = target_at(&flights[lane].reference, &bounds, seg, t);
+            fl[lane] = flights[lane].reference.target(seg, t);
             sc[lane] = fl[lane].yaw.sin_cos();
         }
         let fl = &fl[..m];
@@ -381,16 +376,17 @@ fn fly<const N: usize, const D: usize>(
                         *xi += sixth * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
                     }
                 }
-                // The projection of fixed-step methods (`closed_loop::project`).
+                // The projection of fixed-step methods (`fly`'s: onto the ground, then the
+                // quaternion).
                 if plant.ground {
-                    let below = zero.gt(x[2]);
+                    let below = zero.gt(x[CONTACT.z]);
                     if <Lanes<N> as Real>::any(below) {
-                        for i in [2, 3, 4, 5, 10, 11, 12] {
+                        for &i in std::iter::once(&CONTACT.z).chain(CONTACT.stop) {
                             x[i] = Real::select(below, zero, x[i]);
                         }
                     }
                 }
-                normalize(&mut x[6..10]);
+                normalize(&mut x[QUAT]);
             }
             // A flight whose state is no longer finite has failed (its derivative was not).
             let mut bad = [false; N];

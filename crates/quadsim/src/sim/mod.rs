@@ -1,25 +1,30 @@
-//! Simulation: a model, a schedule and an initial state become a [`Trajectory`].
+//! Simulation: a [`Flight`] — a model, a controller, a reference, the ground and an initial
+//! state — becomes a [`Trajectory`], by one flight loop ([`fly`]) for every model, controller
+//! and method.
 //!
-//! The schedule is integrated segment by segment, so every mode change falls exactly on a
-//! segment boundary for every method; the segments' outputs are joined without repeating the
-//! boundary row. Every simulation, open or closed loop, integrates its intervals with
-//! `closed_loop::integrate`: with the ground on, ode45 locates touchdown and lift-off as events
-//! (the vehicle never goes below z = 0 and rests exactly), fixed-step methods project after each
-//! step; landings are inelastic stops.
+//! The reference's segments are integrated one after the other, so every reference change falls
+//! exactly on a segment boundary for every method; the segments' outputs are joined without
+//! repeating the boundary row. The controller runs inside the right-hand side
+//! ([`Timing::Continuous`]: its own states are states of the ODE) or at a fixed rate
+//! ([`Timing::Periodic`]: the command is computed at each tick from the state at the tick and
+//! held until the next, the controller's states advance by their rate times the tick, and the
+//! plant is integrated tick by tick, fixed steps in place). With the ground on, ode45 locates
+//! touchdown and lift-off as events (the vehicle never goes below z = 0 and rests exactly),
+//! fixed-step methods project after each step; landings are inelastic stops.
 //!
-//! Closed-loop flights (a controller tracking setpoints) are in [`closed_loop`] (1D),
-//! [`planar`] (2D) and [`flight3d`] (3D).
+//! [`batch`] flies many closed-loop 3D flights side by side in SIMD lanes, bitwise the rows
+//! [`fly`] gives each.
 
 pub mod batch;
-pub mod closed_loop;
-pub mod flight3d;
-pub mod planar;
+mod integrate;
 
-use quadsim_ode::{Ode45Options, OdeError};
+use quadsim_ode::{FixedMethod, FixedStepper, Ode45Options, OdeError, Stepper};
 
-use crate::mission::{MissionError, Schedule, ThrustRatios};
-use crate::model::{quad1d, quad2d, Column, Ground, Quad1d, Quad2d, Thrusts, Vehicle};
+use crate::control::{Controller, Observation, Timing};
+use crate::model::{Column, Dynamics, Ground};
+use crate::reference::{MissionError, Reference};
 use crate::trajectory::Trajectory;
+use integrate::{integrate, join};
 
 /// How to integrate.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,6 +64,15 @@ impl Method {
         }
     }
 
+    /// The largest step and the method, for Euler and RK4; `None` for ode45.
+    pub fn fixed(&self) -> Option<(f64, FixedMethod)> {
+        match self {
+            Method::Euler { dt } => Some((*dt, FixedMethod::Euler)),
+            Method::Rk4 { dt } => Some((*dt, FixedMethod::Rk4)),
+            Method::Ode45(_) => None,
+        }
+    }
+
     /// Short key for file names: "euler", "rk4" or "ode45".
     pub fn key(&self) -> &'static str {
         match self {
@@ -69,94 +83,226 @@ impl Method {
     }
 }
 
-/// A model of the vehicle.
+/// Everything that defines a flight.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Model {
-    /// The vertical model, state [z, vz].
-    Quad1d(Quad1d),
-    /// The planar model, state [y, z, φ, vy, vz, ωφ].
-    Quad2d(Quad2d),
-}
-
-impl Model {
-    /// The state's columns.
-    pub fn columns(&self) -> &'static [Column] {
-        match self {
-            Model::Quad1d(_) => &quad1d::STATE,
-            Model::Quad2d(_) => &quad2d::STATE,
-        }
-    }
-
-    /// State dimension.
-    pub fn dim(&self) -> usize {
-        self.columns().len()
-    }
-
-    fn ground(&self) -> Ground {
-        match self {
-            Model::Quad1d(m) => m.ground,
-            Model::Quad2d(m) => m.ground,
-        }
-    }
-
-    /// Index of the height z in the state.
-    fn z_index(&self) -> usize {
-        match self {
-            Model::Quad1d(_) => 0,
-            Model::Quad2d(_) => 1,
-        }
-    }
-
-    /// Indices of the velocities (zeroed when the vehicle lands).
-    fn velocity_indices(&self) -> &'static [usize] {
-        match self {
-            Model::Quad1d(_) => &[1],
-            Model::Quad2d(_) => &[3, 4, 5],
-        }
-    }
-
-    #[inline]
-    fn deriv(&self, x: &[f64], u: &Thrusts, dx: &mut [f64]) {
-        match self {
-            Model::Quad1d(m) => m.deriv(x, u, dx),
-            Model::Quad2d(m) => m.deriv(x, u, dx),
-        }
-    }
-
-    /// The same model with the ground off (free flight).
-    fn without_ground(&self) -> Model {
-        let mut m = self.clone();
-        match &mut m {
-            Model::Quad1d(q) => q.ground = Ground::Off,
-            Model::Quad2d(q) => q.ground = Ground::Off,
-        }
-        m
-    }
-
-    /// Index of the vertical velocity in the state.
-    fn vertical_velocity_index(&self) -> usize {
-        match self {
-            Model::Quad1d(_) => 1,
-            Model::Quad2d(_) => 4,
-        }
-    }
-}
-
-/// Everything that defines an open-loop flight.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Flight {
-    /// The vehicle's parameters (for thrust ratios and motor speeds).
-    pub vehicle: Vehicle,
-    /// Gravity [m/s²].
-    pub g: f64,
-    /// The model flown.
-    pub model: Model,
-    /// Mode thrust ratios.
-    pub ratios: ThrustRatios,
-    /// What to fly.
-    pub schedule: Schedule,
-    /// Initial state, in the model's state order.
+pub struct Flight<D, C> {
+    /// The plant.
+    pub model: D,
+    /// The controller (an [`crate::control::OpenLoop`] for open-loop flights).
+    pub controller: C,
+    /// When the controller runs.
+    pub timing: Timing,
+    /// What the controller is given, and the segment times.
+    pub reference: Reference,
+    /// Whether a ground at z = 0 stops the vehicle.
+    pub ground: Ground,
+    /// Initial state, in the model's order.
     pub x0: Vec<f64>,
+}
+
+/// Flies `flight` with `method`. The trajectory's state columns are the model's, its inputs the
+/// values the controller records.
+pub fn fly<D, C>(flight: &Flight<D, C>, method: &Method) -> Result<Trajectory, SimError>
+where
+    D: Dynamics,
+    C: Controller<Input = D::Input>,
+{
+    let Flight {
+        model,
+        controller,
+        timing,
+        reference,
+        ground,
+        x0,
+    } = flight;
+    reference.validate()?;
+    method.validate()?;
+    check_x0(model.states(), x0)?;
+    check_timing(timing)?;
+    let contact = match ground {
+        Ground::Off => None,
+        Ground::On => Some(model.contact().ok_or(SimError::NoContact)?),
+    };
+    let n = model.dim();
+    let mut traj = Trajectory::new(
+        method.key(),
+        model.states().to_vec(),
+        controller.recorded().to_vec(),
+    );
+    // The plant's state, then the controller's.
+    let mut s = vec![0.0; n + controller.states()];
+    s[..n].copy_from_slice(x0);
+    let mut rate = vec![0.0; controller.states()];
+    let mut work = vec![0.0; 5 * n];
+    let project = |y: &mut [f64]| {
+        if let Some(c) = contact {
+            if y[c.z] < 0.0 {
+                c.stop(y);
+            }
+        }
+        model.project(&mut y[..n]);
+    };
+    let mut fixed_total = 0;
+    let bounds = reference.boundaries();
+    let nseg = bounds.len() - 1;
+    for seg in 0..nseg {
+        let (start, end) = (bounds[seg], bounds[seg + 1]);
+        let fail = |source| SimError::Solver {
+            segment: seg + 1,
+            mode: controller.describe(seg, &reference.target(seg, start)),
+            source,
+        };
+        // The row at time t of state y (plant, then controller), whose command was u.
+        let push = |traj: &mut Trajectory, t: f64, y: &[f64], u: &D::Input| {
+            let (x, xc) = y.split_at(n);
+            let target = reference.target(seg, t);
+            let obs = Observation {
+                t,
+                segment: seg,
+                x,
+                state: xc,
+                target: &target,
+            };
+            traj.t.push(t);
+            traj.x.extend_from_slice(x);
+            controller.record(&obs, u, &mut traj.u);
+        };
+        match *timing {
+            Timing::Continuous => {
+                let free = |t: f64, y: &[f64], dy: &mut [f64]| {
+                    let (x, xc) = y.split_at(n);
+                    let (dx, dxc) = dy.split_at_mut(n);
+                    let target = reference.target(seg, t);
+                    let obs = Observation {
+                        t,
+                        segment: seg,
+                        x,
+                        state: xc,
+                        target: &target,
+                    };
+                    let u = controller.command(&obs, dxc);
+                    model.deriv(t, x, &u, dx);
+                };
+                let sys = |t: f64, y: &[f64], dy: &mut [f64]| {
+                    free(t, y, dy);
+                    if let Some(c) = contact {
+                        c.apply(y, dy);
+                    }
+                };
+                let pieces = integrate(
+                    &sys,
+                    &free,
+                    contact,
+                    start,
+                    end,
+                    &s,
+                    method,
+                    &mut fixed_total,
+                    &project,
+                )
+                .map_err(fail)?;
+                join(&mut traj, &pieces, |traj, t, y| {
+                    let (x, xc) = y.split_at(n);
+                    let target = reference.target(seg, t);
+                    let obs = Observation {
+                        t,
+                        segment: seg,
+                        x,
+                        state: xc,
+                        target: &target,
+                    };
+                    let u = controller.command(&obs, &mut rate);
+                    push(traj, t, y, &u);
+                });
+                pieces.end_state(contact, &mut s);
+            }
+            Timing::Periodic { rate_hz } => {
+                let ticks = euler_steps(end - start, 1.0 / rate_hz);
+                let dt = (end - start) / ticks as f64;
+                let mut t = start;
+                for k in 0..ticks {
+                    let target = reference.target(seg, t);
+                    let (x, xc) = s.split_at(n);
+                    let obs = Observation {
+                        t,
+                        segment: seg,
+                        x,
+                        state: xc,
+                        target: &target,
+                    };
+                    let u = controller.command(&obs, &mut rate);
+                    if traj.t.is_empty() || k > 0 {
+                        push(&mut traj, t, &s, &u);
+                    }
+                    let t1 = if k + 1 == ticks {
+                        end
+                    } else {
+                        start + (k + 1) as f64 * dt
+                    };
+                    let free = |t: f64, x: &[f64], dx: &mut [f64]| model.deriv(t, x, &u, dx);
+                    let sys = |t: f64, x: &[f64], dx: &mut [f64]| {
+                        model.deriv(t, x, &u, dx);
+                        if let Some(c) = contact {
+                            c.apply(x, dx);
+                        }
+                    };
+                    let (x, xc) = s.split_at_mut(n);
+                    if let Some((h, kind)) = method.fixed() {
+                        // Fixed steps in place: no Solution per tick (nothing allocated).
+                        let steps = euler_steps(t1 - t, h);
+                        fixed_total += steps;
+                        let mut stepper = FixedStepper::new(
+                            &sys,
+                            kind,
+                            t,
+                            t1,
+                            steps,
+                            x,
+                            &mut work,
+                            |_t: f64, y: &mut [f64]| project(y),
+                        )
+                        .map_err(fail)?;
+                        while stepper.step().map_err(fail)? {}
+                        traj.function_evaluations += stepper.stats().function_evaluations;
+                    } else {
+                        let pieces = integrate(
+                            &sys,
+                            &free,
+                            contact,
+                            t,
+                            t1,
+                            x,
+                            method,
+                            &mut fixed_total,
+                            &project,
+                        )
+                        .map_err(fail)?;
+                        traj.function_evaluations += pieces.evaluations();
+                        pieces.end_state(contact, x);
+                    }
+                    for (v, r) in xc.iter_mut().zip(&rate) {
+                        *v += r * (t1 - t);
+                    }
+                    t = t1;
+                }
+                if seg + 1 == nseg {
+                    let target = reference.target(seg, end);
+                    let (x, xc) = s.split_at(n);
+                    let obs = Observation {
+                        t: end,
+                        segment: seg,
+                        x,
+                        state: xc,
+                        target: &target,
+                    };
+                    let u = controller.command(&obs, &mut rate);
+                    push(&mut traj, end, &s, &u);
+                }
+            }
+        }
+    }
+    traj.method = method.label(fixed_total);
+    Ok(traj)
 }
 
 /// Why a simulation could not run.
@@ -190,20 +336,12 @@ pub enum SimError {
         /// Its value.
         value: f64,
     },
-    /// A setpoint that is not a finite number.
-    #[error("setpoint {index}: height must be a finite number of metres, got {value}")]
-    Setpoint {
-        /// Setpoint index (from 1).
-        index: usize,
-        /// The value given.
-        value: f64,
-    },
     /// A controller rate that is not a positive finite number.
     #[error("controller rate must be a positive finite number of Hz, got {0}")]
     Rate(f64),
-    /// Gravity is not a positive finite number.
-    #[error("gravity g must be a positive finite number, got {0}")]
-    Gravity(f64),
+    /// The ground is on, but the model has no height for it to act on.
+    #[error("the ground is on, but the model has no height for it to act on (Dynamics::contact)")]
+    NoContact,
     /// The solver failed in a segment.
     #[error("segment {segment} ({mode}): {source}")]
     Solver {
@@ -214,25 +352,6 @@ pub enum SimError {
         /// The solver's error.
         source: OdeError,
     },
-}
-
-/// Appends integration pieces to `traj`: every row through `row(traj, t, y)`, except a piece's
-/// first row when it repeats the last one recorded (segment and piece boundaries); adds their
-/// evaluations; leaves the final state in `x`.
-pub(crate) fn join(
-    traj: &mut Trajectory,
-    pieces: Vec<quadsim_ode::Solution>,
-    x: &mut [f64],
-    mut row: impl FnMut(&mut Trajectory, f64, &[f64]),
-) {
-    for sol in pieces {
-        let skip = usize::from(!traj.t.is_empty());
-        for (t, y) in sol.t().iter().zip(sol.rows()).skip(skip) {
-            row(traj, *t, y);
-        }
-        traj.function_evaluations += sol.stats().function_evaluations;
-        x.copy_from_slice(sol.last().expect("a solution has rows").1);
-    }
 }
 
 /// Checks an initial state against the model's columns: its length, and that it is finite.
@@ -258,9 +377,9 @@ pub(crate) fn check_x0(columns: &[Column], x0: &[f64]) -> Result<(), SimError> {
 }
 
 /// Checks a controller's rate.
-pub(crate) fn check_timing(timing: &crate::control::Timing) -> Result<(), SimError> {
+pub(crate) fn check_timing(timing: &Timing) -> Result<(), SimError> {
     match *timing {
-        crate::control::Timing::Periodic { rate_hz } if !(rate_hz.is_finite() && rate_hz > 0.0) => {
+        Timing::Periodic { rate_hz } if !(rate_hz.is_finite() && rate_hz > 0.0) => {
             Err(SimError::Rate(rate_hz))
         }
         _ => Ok(()),
@@ -279,89 +398,25 @@ pub fn euler_steps(d: f64, dt: f64) -> usize {
     }
 }
 
-/// Flies `flight` with `method`.
-pub fn simulate(flight: &Flight, method: &Method) -> Result<Trajectory, SimError> {
-    flight.ratios.validate()?;
-    flight.schedule.validate()?;
-    if !(flight.g.is_finite() && flight.g > 0.0) {
-        return Err(SimError::Gravity(flight.g));
-    }
-    let model = &flight.model;
-    check_x0(model.columns(), &flight.x0)?;
-    method.validate()?;
-
-    let mut traj = Trajectory {
-        method: String::new(),
-        method_key: method.key(),
-        t: Vec::new(),
-        x: Vec::new(),
-        columns: model.columns().to_vec(),
-        u: Vec::new(),
-        input_columns: Vec::new(),
-        function_evaluations: 0,
-    };
-    let mut x = flight.x0.clone();
-    let mut euler_total = 0usize;
-    for (i, (seg, (start, end))) in flight
-        .schedule
-        .segments
-        .iter()
-        .zip(flight.schedule.boundaries())
-        .enumerate()
-    {
-        let u = seg.mode.thrusts(&flight.vehicle, flight.g, &flight.ratios);
-        let sys = |_t: f64, x: &[f64], dx: &mut [f64]| model.deriv(x, &u, dx);
-        let fail = |source: OdeError| SimError::Solver {
-            segment: i + 1,
-            mode: seg.mode.to_string(),
-            source,
-        };
-        let free_model = model.without_ground();
-        let free = |_t: f64, x: &[f64], dx: &mut [f64]| free_model.deriv(x, &u, dx);
-        let free: &dyn quadsim_ode::OdeSystem = &free;
-        let keep = closed_loop::Keep {
-            ground: (model.ground() == Ground::On).then_some((
-                model.z_index(),
-                model.vertical_velocity_index(),
-                model.velocity_indices(),
-            )),
-            rest_frozen: model.dim(),
-            quaternion: None,
-        };
-        let pieces = closed_loop::integrate(
-            &sys,
-            Some(free),
-            start,
-            end,
-            &x,
-            method,
-            keep,
-            &mut euler_total,
-        )
-        .map_err(fail)?;
-        join(&mut traj, pieces, &mut x, |traj, t, y| {
-            traj.t.push(t);
-            traj.x.extend_from_slice(y);
-        });
-    }
-    traj.method = method.label(euler_total);
-    Ok(traj)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::FlightMode;
-    use crate::model::G;
+    use crate::control::OpenLoop;
+    use crate::model::{Quad1d, Thrusts, Vehicle, G};
+    use crate::reference::{FlightMode, Schedule, ThrustRatios};
 
-    fn flight_1d(schedule: Schedule, ground: Ground, x0: Vec<f64>) -> Flight {
+    fn flight_1d(
+        schedule: Schedule,
+        ground: Ground,
+        x0: Vec<f64>,
+    ) -> Flight<Quad1d, OpenLoop<Thrusts>> {
         let v = Vehicle::crazyflie();
         Flight {
-            model: Model::Quad1d(Quad1d::new(&v, G, ground)),
-            vehicle: v,
-            g: G,
-            ratios: ThrustRatios::default(),
-            schedule,
+            model: Quad1d::new(&v, G),
+            controller: OpenLoop::thrusts(&schedule, &v, G, &ThrustRatios::default()).unwrap(),
+            timing: Timing::Continuous,
+            reference: schedule.reference(),
+            ground,
             x0,
         }
     }
@@ -381,7 +436,7 @@ mod tests {
             Method::Euler { dt: 0.05 },
             Method::Ode45(Ode45Options::default()),
         ] {
-            let tr = simulate(&f, &m).unwrap();
+            let tr = fly(&f, &m).unwrap();
             assert!(tr.t.windows(2).all(|w| w[1] > w[0]), "{}", tr.method);
             assert!(tr.t.contains(&5.0) && tr.t.contains(&10.0));
             assert_eq!(*tr.t.last().unwrap(), 15.0);
@@ -394,7 +449,7 @@ mod tests {
             assert!((tr.row(i10)[1] - 5.0 * a).abs() < 1e-9);
             assert!(tr.last().unwrap().1[1].abs() < 1e-9);
         }
-        let e = simulate(&f, &Method::Euler { dt: 0.05 }).unwrap();
+        let e = fly(&f, &Method::Euler { dt: 0.05 }).unwrap();
         assert_eq!(e.len(), 301);
         assert_eq!(e.method, "Forward Euler (N = 300)");
     }
@@ -408,12 +463,12 @@ mod tests {
             Method::Euler { dt: 0.05 },
             Method::Ode45(Ode45Options::default()),
         ] {
-            let tr = simulate(&f, &m).unwrap();
+            let tr = fly(&f, &m).unwrap();
             assert!(tr.x.iter().all(|&v| v == 0.0), "{}", tr.method);
         }
         // Dropped from 1 m at 0.8 g thrust: lands at sqrt(2/(0.2 g)) and stays.
         let f = flight_1d(sched, Ground::On, vec![1.0, 0.0]);
-        let tr = simulate(&f, &Method::Ode45(Ode45Options::default())).unwrap();
+        let tr = fly(&f, &Method::Ode45(Ode45Options::default())).unwrap();
         let tl = (2.0 / (0.2 * G)).sqrt();
         let (tf, xf) = tr.last().unwrap();
         assert_eq!(tf, 3.0);
@@ -421,7 +476,7 @@ mod tests {
         assert!(tr.x.chunks(2).all(|r| r[0] >= -1e-12));
         let first_zero = tr.t[tr.x.chunks(2).position(|r| r[0].abs() < 1e-12).unwrap()];
         assert!((first_zero - tl).abs() < 1e-9, "{first_zero} vs {tl}");
-        let e = simulate(&f, &Method::Euler { dt: 0.01 }).unwrap();
+        let e = fly(&f, &Method::Euler { dt: 0.01 }).unwrap();
         assert_eq!(e.last().unwrap().1, &[0.0, 0.0]);
     }
 
@@ -432,7 +487,7 @@ mod tests {
             Ground::Off,
             vec![0.0],
         );
-        let e = simulate(&f, &Method::Euler { dt: 0.05 }).unwrap_err();
+        let e = fly(&f, &Method::Euler { dt: 0.05 }).unwrap_err();
         assert!(e.to_string().contains("z, vz"), "{e}");
         let f = flight_1d(
             Schedule::single(FlightMode::Hover, 1.0),
@@ -440,7 +495,7 @@ mod tests {
             vec![0.0, 0.0],
         );
         assert_eq!(
-            simulate(&f, &Method::Euler { dt: -0.05 }).unwrap_err(),
+            fly(&f, &Method::Euler { dt: -0.05 }).unwrap_err(),
             SimError::EulerStep(-0.05)
         );
     }

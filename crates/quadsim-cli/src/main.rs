@@ -1,6 +1,10 @@
 //! The `quadsim` command line: parses arguments, calls the library, prints. No physics here.
+//! Sweeps ([`sweep`]: their specification, metrics, summaries and merge) live here too, with
+//! the thread pool and the progress bar.
 //!
 //! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage.
+
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,9 +12,10 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use quadsim::lab::{final_states_table, run_lab, LabConfig};
-use quadsim::mission::ThrustRatios;
 use quadsim::model::Vehicle;
+use quadsim::reference::ThrustRatios;
 use quadsim::report::figure::Format;
+use quadsim::scenario::{ModelKind, Plan, Scenario};
 
 /// quadsim: quadcopter simulation, from the lab's 1D and 2D models to the full 3D vehicle.
 ///
@@ -204,26 +209,22 @@ fn lab(args: LabArgs) -> Result<()> {
     Ok(())
 }
 
-fn describe(s: &quadsim::scenario::Scenario) -> String {
-    use quadsim::scenario::{ControllerChoice, MissionChoice, ModelKind};
-    let model = match s.kind {
+fn describe(s: &Scenario) -> String {
+    let model = match s.kind() {
         ModelKind::Quad1d => "1D model",
         ModelKind::Quad2d => "2D model",
-        ModelKind::Quad3d if s.motor_dynamics => "3D model with motor dynamics",
+        ModelKind::Quad3d if s.plan.model3d().is_some_and(|m| m.motor_dynamics) => {
+            "3D model with motor dynamics"
+        }
         ModelKind::Quad3d => "3D model",
     };
-    let ctrl = match &s.controller {
-        ControllerChoice::None => "open loop".to_string(),
-        ControllerChoice::Altitude { .. } => "altitude PID".to_string(),
-        ControllerChoice::Planar(_) => "planar cascade".to_string(),
-        ControllerChoice::Geometric(_) => "geometric SE(3) controller".to_string(),
+    let ctrl = match &s.plan {
+        Plan::OpenLoop { .. } => "open loop",
+        Plan::Altitude { .. } => "altitude PID",
+        Plan::Planar { .. } => "planar cascade",
+        Plan::Geometric { .. } => "geometric SE(3) controller",
     };
-    let duration = match &s.mission {
-        MissionChoice::Segments { segments, .. } => {
-            segments.iter().map(|s| s.duration).sum::<f64>()
-        }
-        MissionChoice::Reference(r) => r.duration(),
-    };
+    let duration = s.plan.duration();
     format!(
         "{}: {model}, {}, {ctrl}, {duration} s, {}",
         s.name,
@@ -246,7 +247,7 @@ fn describe(s: &quadsim::scenario::Scenario) -> String {
 fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
     let s = quadsim::scenario::load(&file)?;
     let out = out.unwrap_or_else(|| PathBuf::from("quadsim-out").join(&s.name));
-    let report = quadsim::run::run_scenario(&s, &out)?;
+    let report = quadsim::report::scenario::run_scenario(&s, &out)?;
     println!("quadsim run: {}", describe(&s));
     println!("wrote {} files:", report.files.len());
     for f in &report.files {
@@ -274,7 +275,7 @@ fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
 fn sweep(args: SweepArgs) -> Result<()> {
     use std::io::IsTerminal;
     if let Some(SweepAction::Merge { out, shards }) = args.action {
-        let n = quadsim::sweep::merge(&out, &shards)?;
+        let n = sweep::merge(&out, &shards)?;
         println!(
             "quadsim sweep merge: {n} samples from {} shards into {}",
             shards.len(),
@@ -313,9 +314,9 @@ fn sweep(args: SweepArgs) -> Result<()> {
         .unwrap_or_default();
     let out_dir = out.unwrap_or_else(|| PathBuf::from("quadsim-out").join(format!("{stem}-sweep")));
     let started = std::time::Instant::now();
-    let report = quadsim::sweep::run_sweep(
+    let report = sweep::run_sweep(
         &file,
-        &quadsim::sweep::SweepOptions {
+        &sweep::SweepOptions {
             samples,
             seed,
             jobs,

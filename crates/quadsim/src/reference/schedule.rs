@@ -1,13 +1,15 @@
 //! Flight modes and schedules: what the motors are asked to do, and when.
 //!
-//! The lab's modes are open loop and defined by the net vertical force (seed §2.1): ascend
-//! (thrust above the weight), hover (thrust equal to the weight), descend (thrust below it),
-//! each as a multiple of the weight m·g. A custom mode sets a total thrust, per-motor thrusts or
-//! per-motor speeds directly. A [`Schedule`] is a list of timed segments flown one after the
-//! other.
+//! The lab's modes are open loop and defined by the net vertical force ("ECE 8 Lab 3:
+//! Introduction to Quadcopters (Part 1)"; `docs/spec/lab.md`): ascend (thrust above the weight),
+//! hover (thrust equal to the weight), descend (thrust below it), each as a multiple of the
+//! weight m·g. A custom mode sets a total thrust, per-motor thrusts or per-motor speeds
+//! directly. A [`Schedule`] is a list of timed segments flown one after the other; its
+//! [`Schedule::reference`] gives the flight loop its segment times.
 
 use std::fmt;
 
+use super::Reference;
 use crate::model::{Thrusts, Vehicle};
 
 /// Total thrust of each lab mode as a multiple of the weight m·g.
@@ -59,6 +61,14 @@ pub enum MissionError {
         index: usize,
         /// What is wrong.
         what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A waypoint's position or yaw that is not a finite number.
+    #[error("setpoint {index}: position and yaw must be finite numbers, got {value}")]
+    Setpoint {
+        /// Waypoint index (from 1).
+        index: usize,
         /// The value given.
         value: f64,
     },
@@ -222,6 +232,13 @@ impl Schedule {
         self.segments.iter().map(|s| s.duration).sum()
     }
 
+    /// The segments' times as a [`Reference`] with nothing to track, for an open-loop flight.
+    pub fn reference(&self) -> Reference {
+        Reference::Open {
+            durations: self.segments.iter().map(|s| s.duration).collect(),
+        }
+    }
+
     /// Start and end time of every segment; consecutive segments share their boundary exactly.
     pub fn boundaries(&self) -> Vec<(f64, f64)> {
         let mut t = 0.0;
@@ -233,173 +250,6 @@ impl Schedule {
                 (start, t)
             })
             .collect()
-    }
-}
-
-/// A waypoint: where to be, facing where, for how long.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Waypoint {
-    /// Position [m].
-    pub pos: [f64; 3],
-    /// Yaw [rad].
-    pub yaw: f64,
-    /// How long this is the setpoint [s].
-    pub hold: f64,
-}
-
-/// What a 3D closed-loop flight tracks.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Reference {
-    /// Setpoints held in turn (steps between them): take-off, hover at a height, waypoints,
-    /// land (a last waypoint at z = 0).
-    Waypoints(Vec<Waypoint>),
-    /// A horizontal circle at constant speed, starting at `center + (radius, 0, 0)`, yaw 0.
-    Circle {
-        /// Centre [m].
-        center: [f64; 3],
-        /// Radius [m].
-        radius: f64,
-        /// Time for one lap [s].
-        period: f64,
-        /// Total time [s].
-        duration: f64,
-    },
-    /// A horizontal figure-eight (Lissajous 1:2): x = c + a·sin(Ωt), y = c + (b/2)·sin(2Ωt).
-    FigureEight {
-        /// Centre [m].
-        center: [f64; 3],
-        /// Half-width along x [m].
-        a: f64,
-        /// Width along y [m].
-        b: f64,
-        /// Time for one figure [s].
-        period: f64,
-        /// Total time [s].
-        duration: f64,
-    },
-}
-
-impl Reference {
-    /// Total duration [s].
-    pub fn duration(&self) -> f64 {
-        match self {
-            Reference::Waypoints(w) => w.iter().map(|w| w.hold).sum(),
-            Reference::Circle { duration, .. } | Reference::FigureEight { duration, .. } => {
-                *duration
-            }
-        }
-    }
-
-    /// Times where the reference jumps (segment boundaries), from 0 to the end.
-    pub fn boundaries(&self) -> Vec<f64> {
-        let mut b = vec![0.0];
-        if let Reference::Waypoints(w) = self {
-            let mut t = 0.0;
-            for wp in w {
-                t += wp.hold;
-                b.push(t);
-            }
-        } else {
-            b.push(self.duration());
-        }
-        b
-    }
-
-    /// Checks durations, periods and positions.
-    pub fn validate(&self) -> Result<(), MissionError> {
-        let positive = |index, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(MissionError::Duration { index, value: v })
-            }
-        };
-        match self {
-            Reference::Waypoints(w) => {
-                if w.is_empty() {
-                    return Err(MissionError::Empty);
-                }
-                for (i, wp) in w.iter().enumerate() {
-                    positive(i + 1, wp.hold)?;
-                    for v in wp.pos.iter().chain(std::iter::once(&wp.yaw)) {
-                        if !v.is_finite() {
-                            return Err(MissionError::Input {
-                                index: i + 1,
-                                what: "waypoint position and yaw",
-                                value: *v,
-                            });
-                        }
-                    }
-                }
-                Ok(())
-            }
-            Reference::Circle {
-                period, duration, ..
-            }
-            | Reference::FigureEight {
-                period, duration, ..
-            } => {
-                positive(1, *period)?;
-                positive(1, *duration)
-            }
-        }
-    }
-
-    /// The flat output (position, velocity, acceleration, yaw) at time `t` [s].
-    pub fn at(&self, t: f64) -> crate::control::FlatOutput {
-        use crate::control::FlatOutput;
-        match self {
-            Reference::Waypoints(w) => {
-                let mut end = 0.0;
-                let mut cur = w[w.len() - 1];
-                for wp in w {
-                    end += wp.hold;
-                    if t < end {
-                        cur = *wp;
-                        break;
-                    }
-                }
-                FlatOutput {
-                    pos: cur.pos,
-                    yaw: cur.yaw,
-                    ..Default::default()
-                }
-            }
-            Reference::Circle {
-                center,
-                radius,
-                period,
-                ..
-            } => {
-                let w = std::f64::consts::TAU / period;
-                let (s, c) = (w * t).sin_cos();
-                FlatOutput {
-                    pos: [center[0] + radius * c, center[1] + radius * s, center[2]],
-                    vel: [-radius * w * s, radius * w * c, 0.0],
-                    acc: [-radius * w * w * c, -radius * w * w * s, 0.0],
-                    yaw: 0.0,
-                    yaw_rate: 0.0,
-                }
-            }
-            Reference::FigureEight {
-                center,
-                a,
-                b,
-                period,
-                ..
-            } => {
-                let w = std::f64::consts::TAU / period;
-                let (s1, c1) = (w * t).sin_cos();
-                let (s2, c2) = (2.0 * w * t).sin_cos();
-                FlatOutput {
-                    pos: [center[0] + a * s1, center[1] + 0.5 * b * s2, center[2]],
-                    vel: [a * w * c1, b * w * c2, 0.0],
-                    acc: [-a * w * w * s1, -2.0 * b * w * w * s2, 0.0],
-                    yaw: 0.0,
-                    yaw_rate: 0.0,
-                }
-            }
-        }
     }
 }
 
@@ -443,54 +293,6 @@ mod tests {
         ));
         let s = Schedule::single(FlightMode::Thrust(f64::NAN), 1.0);
         assert!(s.validate().is_err());
-    }
-
-    #[test]
-    fn references_are_consistent_with_their_derivatives() {
-        // Central differences of the position and velocity equal the stated velocity and
-        // acceleration.
-        let refs = [
-            Reference::Circle {
-                center: [0.0, 0.0, 1.0],
-                radius: 1.5,
-                period: 4.0,
-                duration: 8.0,
-            },
-            Reference::FigureEight {
-                center: [1.0, 0.0, 1.0],
-                a: 1.0,
-                b: 0.8,
-                period: 6.0,
-                duration: 12.0,
-            },
-        ];
-        for r in refs {
-            for &t in &[0.3, 1.7, 4.2] {
-                let h = 1e-5;
-                let (p, m, c) = (r.at(t + h), r.at(t - h), r.at(t));
-                for i in 0..3 {
-                    assert!(((p.pos[i] - m.pos[i]) / (2.0 * h) - c.vel[i]).abs() < 1e-7);
-                    assert!(((p.vel[i] - m.vel[i]) / (2.0 * h) - c.acc[i]).abs() < 1e-6);
-                }
-            }
-        }
-        let w = Reference::Waypoints(vec![
-            Waypoint {
-                pos: [0.0, 0.0, 1.0],
-                yaw: 0.0,
-                hold: 2.0,
-            },
-            Waypoint {
-                pos: [1.0, 0.0, 1.0],
-                yaw: 0.5,
-                hold: 3.0,
-            },
-        ]);
-        assert_eq!(w.boundaries(), vec![0.0, 2.0, 5.0]);
-        assert_eq!(w.at(1.0).pos, [0.0, 0.0, 1.0]);
-        assert_eq!(w.at(2.0).pos, [1.0, 0.0, 1.0]);
-        assert_eq!(w.at(9.0).yaw, 0.5);
-        assert!(Reference::Waypoints(vec![]).validate().is_err());
     }
 
     #[test]

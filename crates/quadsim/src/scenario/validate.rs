@@ -1,416 +1,32 @@
-//! Scenario files (TOML) → a validated [`Scenario`], with errors that name the key and its line.
-//!
-//! The file's keys, units and defaults are documented in `docs/scenarios.md`. Parsing rejects
-//! unknown keys and wrong types (the TOML reader's message has the line and column); validation
-//! then checks values and their combination (a negative mass, a hover beyond the motors' limit,
-//! a controller that does not fit the model) and reports `key` and its line in the file.
+//! Validation: the file's shape becomes a [`Scenario`], every value and combination checked,
+//! errors naming the key and its line.
 
-use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use serde::Deserialize;
-
+use super::file::{ControllerT, File, InitialT, MissionT, SolverT, VehicleT};
+use super::{Model3d, ModelChoice, ModelKind, Plan, Scenario, ScenarioError, MAX_STEPS};
 use crate::control::{AltitudeGains, GeometricGains, PlanarGains, Timing};
-use crate::mission::{FlightMode, Reference, Segment, ThrustRatios, Waypoint};
+use crate::model::quad3d::{MOTORS, QUAT};
 use crate::model::{Ground, Layout, Vehicle};
 use crate::ode::{AbsTol, Ode45Options};
+use crate::reference::{FlightMode, Reference, Schedule, Segment, ThrustRatios, Waypoint};
 use crate::report::figure::Format;
 use crate::sim::Method;
 
-/// The most steps (or controller ticks) one run may take.
-pub const MAX_STEPS: f64 = 5e7;
-
-/// A scenario that cannot be used: where and why.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScenarioError {
-    /// The file.
-    pub file: PathBuf,
-    /// 1-based line, when known.
-    pub line: Option<usize>,
-    /// The key at fault (`vehicle.mass`), when known.
-    pub key: Option<String>,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
-        if let Some(l) = self.line {
-            write!(f, ":{l}")?;
-        }
-        if let Some(k) = &self.key {
-            write!(f, ": {k}")?;
-        }
-        write!(f, ": {}", self.message)
-    }
-}
-
-impl std::error::Error for ScenarioError {}
-
-// ------------------------------------------------------------------------------------------
-// The file's shape (serde). Every table rejects unknown keys.
-// ------------------------------------------------------------------------------------------
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct File {
-    name: Option<String>,
-    model: ModelT,
-    #[serde(default)]
-    vehicle: VehicleT,
-    #[serde(default)]
-    initial: InitialT,
-    #[serde(default)]
-    solver: SolverT,
-    #[serde(default)]
-    controller: ControllerT,
-    mission: MissionT,
-    #[serde(default)]
-    output: OutputT,
-    /// Read by `quadsim sweep` (see `sweep.rs`); a plain run ignores it.
-    #[allow(dead_code)]
-    sweep: Option<toml::Value>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ModelT {
-    kind: String,
-    #[serde(default)]
-    ground: bool,
-    #[serde(default)]
-    motor_dynamics: bool,
-    #[serde(default = "default_layout")]
-    layout: String,
-    #[serde(default = "default_g")]
-    g: f64,
-    #[serde(default)]
-    drag: [f64; 3],
-}
-
-fn default_layout() -> String {
-    "x".into()
-}
-fn default_g() -> f64 {
-    crate::model::G
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct VehicleT {
-    preset: Option<String>,
-    mass: Option<f64>,
-    ixx: Option<f64>,
-    iyy: Option<f64>,
-    izz: Option<f64>,
-    arm: Option<f64>,
-    k_f: Option<f64>,
-    k_m: Option<f64>,
-    motor_time_constant: Option<f64>,
-    omega_min: Option<f64>,
-    omega_max: Option<f64>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct InitialT {
-    #[serde(default)]
-    position: [f64; 3],
-    #[serde(default)]
-    velocity: [f64; 3],
-    #[serde(default)]
-    attitude_deg: [f64; 3],
-    #[serde(default)]
-    body_rates: [f64; 3],
-    motor_speed: Option<f64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SolverT {
-    #[serde(default = "default_method")]
-    method: String,
-    #[serde(default = "default_dt")]
-    dt: f64,
-    #[serde(default = "default_rtol")]
-    rel_tol: f64,
-    #[serde(default = "default_atol")]
-    abs_tol: f64,
-    max_step: Option<f64>,
-    initial_step: Option<f64>,
-    #[serde(default = "default_refine")]
-    refine: usize,
-}
-
-impl Default for SolverT {
-    fn default() -> Self {
-        SolverT {
-            method: default_method(),
-            dt: default_dt(),
-            rel_tol: default_rtol(),
-            abs_tol: default_atol(),
-            max_step: None,
-            initial_step: None,
-            refine: default_refine(),
-        }
-    }
-}
-
-fn default_method() -> String {
-    "ode45".into()
-}
-fn default_dt() -> f64 {
-    0.01
-}
-fn default_rtol() -> f64 {
-    1e-3
-}
-fn default_atol() -> f64 {
-    1e-6
-}
-fn default_refine() -> usize {
-    4
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ControllerT {
-    kind: Option<String>,
-    rate_hz: Option<f64>,
-    altitude: Option<AltitudeT>,
-    planar: Option<PlanarT>,
-    geometric: Option<GeometricT>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct AltitudeT {
-    kp: Option<f64>,
-    ki: Option<f64>,
-    kd: Option<f64>,
-    anti_windup: Option<bool>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlanarT {
-    kp_y: Option<f64>,
-    kd_y: Option<f64>,
-    kp_z: Option<f64>,
-    kd_z: Option<f64>,
-    kp_roll: Option<f64>,
-    kd_roll: Option<f64>,
-    max_roll_deg: Option<f64>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GeometricT {
-    kp_pos: Option<[f64; 3]>,
-    kd_pos: Option<[f64; 3]>,
-    kp_att: Option<f64>,
-    kd_att: Option<f64>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MissionT {
-    segments: Option<Vec<SegmentT>>,
-    ratios: Option<RatiosT>,
-    waypoints: Option<Vec<WaypointT>>,
-    circle: Option<CircleT>,
-    figure_eight: Option<EightT>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SegmentT {
-    mode: String,
-    duration: f64,
-    thrust: Option<f64>,
-    motor_speeds: Option<[f64; 4]>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RatiosT {
-    ascend: Option<f64>,
-    hover: Option<f64>,
-    descend: Option<f64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct WaypointT {
-    position: [f64; 3],
-    #[serde(default)]
-    yaw_deg: f64,
-    hold: f64,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CircleT {
-    center: [f64; 3],
-    radius: f64,
-    period: f64,
-    duration: f64,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct EightT {
-    center: [f64; 3],
-    a: f64,
-    b: f64,
-    period: f64,
-    duration: f64,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct OutputT {
-    #[serde(default = "default_formats")]
-    formats: Vec<String>,
-}
-
-impl Default for OutputT {
-    fn default() -> Self {
-        OutputT {
-            formats: default_formats(),
-        }
-    }
-}
-
-fn default_formats() -> Vec<String> {
-    vec!["png".into(), "svg".into()]
-}
-
-// ------------------------------------------------------------------------------------------
-// The validated scenario.
-// ------------------------------------------------------------------------------------------
-
-/// Which model a scenario flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ModelKind {
-    /// The 1D vertical model.
-    Quad1d,
-    /// The 2D planar model.
-    Quad2d,
-    /// The 3D rigid body.
-    Quad3d,
-}
-
-/// The controller of a scenario, with its gains.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ControllerChoice {
-    /// Open loop: the mission's segments set the motors.
+/// The controller a file asks for, with its gains, before it is paired with a mission.
+enum ControllerChoice {
     None,
-    /// The 1D altitude PID.
     Altitude {
-        /// Gains.
         gains: AltitudeGains,
-        /// Conditional integration on saturation.
         anti_windup: bool,
     },
-    /// The 2D planar cascade.
     Planar(PlanarGains),
-    /// The 3D geometric controller.
     Geometric(GeometricGains),
 }
 
-/// What the vehicle does.
-#[derive(Debug, Clone, PartialEq)]
-pub enum MissionChoice {
-    /// Timed open-loop segments.
-    Segments {
-        /// The segments.
-        segments: Vec<Segment>,
-        /// Mode thrust ratios.
-        ratios: ThrustRatios,
-    },
-    /// A closed-loop reference.
-    Reference(Reference),
-}
-
-/// A validated scenario, ready to run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Scenario {
-    /// Name (from the file, or its stem).
-    pub name: String,
-    /// Which model.
-    pub kind: ModelKind,
-    /// The vehicle, preset plus overrides.
-    pub vehicle: Vehicle,
-    /// Gravity [m/s²].
-    pub g: f64,
-    /// Ground contact.
-    pub ground: Ground,
-    /// 3D: motor dynamics on.
-    pub motor_dynamics: bool,
-    /// 3D: rotor layout.
-    pub layout: Layout,
-    /// 3D: linear body drag [N/(m/s)].
-    pub drag: [f64; 3],
-    /// Initial state in the model's order.
-    pub x0: Vec<f64>,
-    /// Integration method.
-    pub method: Method,
-    /// Controller.
-    pub controller: ControllerChoice,
-    /// When the controller runs.
-    pub timing: Timing,
-    /// Mission.
-    pub mission: MissionChoice,
-    /// Figure formats.
-    pub formats: Vec<Format>,
-}
-
-/// Reads and validates the scenario at `path`.
-pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-        file: path.to_path_buf(),
-        line: None,
-        key: None,
-        message: format!("cannot read: {e}"),
-    })?;
-    parse(&text, path)
-}
-
-/// Parses and validates scenario `text` (named `path` in errors).
-pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-    let file: File = toml::from_str(text).map_err(|e| ScenarioError {
-        file: path.to_path_buf(),
-        line: e.span().map(|s| line_of(text, s.start)),
-        key: None,
-        message: e.message().trim().replace('\n', " "),
-    })?;
-    Validator { text, path }.scenario(file)
-}
-
-/// Validates a scenario given as a TOML table (a sweep's varied copy of a file); `text` is the
-/// original file, for line numbers.
-pub fn from_table(table: toml::Table, text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-    let file: File = toml::Value::Table(table)
-        .try_into()
-        .map_err(|e: toml::de::Error| ScenarioError {
-            file: path.to_path_buf(),
-            line: None,
-            key: None,
-            message: e.message().trim().replace('\n', " "),
-        })?;
-    Validator { text, path }.scenario(file)
-}
-
-/// 1-based line of byte offset `at`.
-fn line_of(text: &str, at: usize) -> usize {
-    text[..at.min(text.len())].matches('\n').count() + 1
-}
-
-struct Validator<'a> {
-    text: &'a str,
-    path: &'a Path,
+pub(super) struct Validator<'a> {
+    pub(super) text: &'a str,
+    pub(super) path: &'a Path,
 }
 
 impl Validator<'_> {
@@ -470,7 +86,7 @@ impl Validator<'_> {
         }
     }
 
-    fn scenario(&self, f: File) -> Result<Scenario, ScenarioError> {
+    pub(super) fn scenario(&self, f: File) -> Result<Scenario, ScenarioError> {
         let kind = match f.model.kind.to_ascii_lowercase().as_str() {
             "1d" => ModelKind::Quad1d,
             "2d" => ModelKind::Quad2d,
@@ -509,10 +125,15 @@ impl Validator<'_> {
         }
         let vehicle = self.vehicle(&f.vehicle, g)?;
         let (controller, timing) = self.controller(&f.controller, kind)?;
-        let mission = self.mission(&f.mission, kind, &controller)?;
+        let model3d = Model3d {
+            layout,
+            motor_dynamics: f.model.motor_dynamics,
+            drag: f.model.drag,
+        };
+        let plan = self.plan(&f.mission, kind, controller, model3d)?;
         let x0 = self.initial(&f.initial, kind, &vehicle, g, f.model.motor_dynamics)?;
         let method = self.method(&f.solver)?;
-        self.work(&mission, &method, &timing)?;
+        self.work(plan.duration(), &method, &timing)?;
         let mut formats = Vec::new();
         for s in &f.output.formats {
             match Format::parse(s) {
@@ -537,7 +158,6 @@ impl Validator<'_> {
         }
         Ok(Scenario {
             name,
-            kind,
             vehicle,
             g,
             ground: if f.model.ground {
@@ -545,14 +165,10 @@ impl Validator<'_> {
             } else {
                 Ground::Off
             },
-            motor_dynamics: f.model.motor_dynamics,
-            layout,
-            drag: f.model.drag,
             x0,
             method,
-            controller,
             timing,
-            mission,
+            plan,
             formats,
         })
     }
@@ -708,101 +324,161 @@ impl Validator<'_> {
         Ok((choice, timing))
     }
 
-    fn mission(
+    /// The mission, paired with the controller: open-loop segments for no controller, a
+    /// reference for the others (waypoints for the 1D and 2D controllers).
+    fn plan(
         &self,
         m: &MissionT,
         kind: ModelKind,
-        c: &ControllerChoice,
-    ) -> Result<MissionChoice, ScenarioError> {
-        let open = matches!(c, ControllerChoice::None);
+        c: ControllerChoice,
+        model3d: Model3d,
+    ) -> Result<Plan, ScenarioError> {
         let refs = [
             ("mission.waypoints", m.waypoints.is_some()),
             ("mission.circle", m.circle.is_some()),
             ("mission.figure_eight", m.figure_eight.is_some()),
         ];
-        let nrefs = refs.iter().filter(|r| r.1).count();
-        if open {
-            if let Some((key, _)) = refs.iter().find(|r| r.1) {
-                return Err(self.err(
-                    key,
-                    "needs a controller (controller.kind); open-loop flights use mission.segments",
-                ));
-            }
-            let Some(segs) = &m.segments else {
-                return Err(self.err("mission", "an open-loop scenario needs mission.segments"));
-            };
-            if segs.is_empty() {
-                return Err(self.err("mission.segments", "needs at least one segment"));
-            }
-            let d = ThrustRatios::default();
-            let r = m.ratios.as_ref();
-            let ratios = ThrustRatios {
-                ascend: r.and_then(|r| r.ascend).unwrap_or(d.ascend),
-                hover: r.and_then(|r| r.hover).unwrap_or(d.hover),
-                descend: r.and_then(|r| r.descend).unwrap_or(d.descend),
-            };
-            ratios
-                .validate()
-                .map_err(|e| self.err("mission.ratios", e.to_string()))?;
-            let mut segments = Vec::new();
-            for (i, s) in segs.iter().enumerate() {
-                let key = "mission.segments";
-                let mode = match (s.mode.to_ascii_lowercase().as_str(), s.thrust, s.motor_speeds) {
-                    ("ascend", None, None) => FlightMode::Ascend,
-                    ("hover", None, None) => FlightMode::Hover,
-                    ("descend", None, None) => FlightMode::Descend,
-                    ("thrust", Some(t), None) => FlightMode::Thrust(t),
-                    ("speeds", None, Some(w)) => FlightMode::Speeds(w),
-                    (mode, _, _) => {
-                        return Err(self.err(
-                            key,
-                            format!(
-                                "segment {}: mode '{mode}' with these keys is not a mode (ascend, hover, descend; thrust = N with mode \"thrust\"; motor_speeds = [4 × rad/s] with mode \"speeds\")",
-                                i + 1
-                            ),
-                        ))
-                    }
+        let (gains, anti_windup) = match c {
+            ControllerChoice::None => {
+                if let Some((key, _)) = refs.iter().find(|r| r.1) {
+                    return Err(self.err(
+                        key,
+                        "needs a controller (controller.kind); open-loop flights use mission.segments",
+                    ));
+                }
+                let model = match kind {
+                    ModelKind::Quad1d => ModelChoice::Quad1d,
+                    ModelKind::Quad2d => ModelChoice::Quad2d,
+                    ModelKind::Quad3d => ModelChoice::Quad3d(model3d),
                 };
-                segments.push(Segment {
-                    mode,
-                    duration: s.duration,
+                let (schedule, ratios) = self.segments(m)?;
+                return Ok(Plan::OpenLoop {
+                    model,
+                    schedule,
+                    ratios,
                 });
             }
-            let sched = crate::mission::Schedule {
-                segments: segments.clone(),
-            };
-            sched
-                .validate()
-                .map_err(|e| self.err("mission.segments", e.to_string()))?;
-            return Ok(MissionChoice::Segments { segments, ratios });
+            ControllerChoice::Altitude { gains, anti_windup } => (gains, anti_windup),
+            ControllerChoice::Planar(gains) => {
+                let waypoints = self.waypoints(m)?;
+                return Ok(Plan::Planar { gains, waypoints });
+            }
+            ControllerChoice::Geometric(gains) => {
+                let reference = self.reference(m)?;
+                return Ok(Plan::Geometric {
+                    model: model3d,
+                    gains,
+                    reference,
+                });
+            }
+        };
+        let waypoints = self.waypoints(m)?;
+        Ok(Plan::Altitude {
+            gains,
+            anti_windup,
+            waypoints,
+        })
+    }
+
+    /// An open-loop mission: its segments and thrust ratios.
+    fn segments(&self, m: &MissionT) -> Result<(Schedule, ThrustRatios), ScenarioError> {
+        let Some(segs) = &m.segments else {
+            return Err(self.err("mission", "an open-loop scenario needs mission.segments"));
+        };
+        if segs.is_empty() {
+            return Err(self.err("mission.segments", "needs at least one segment"));
         }
+        let d = ThrustRatios::default();
+        let r = m.ratios.as_ref();
+        let ratios = ThrustRatios {
+            ascend: r.and_then(|r| r.ascend).unwrap_or(d.ascend),
+            hover: r.and_then(|r| r.hover).unwrap_or(d.hover),
+            descend: r.and_then(|r| r.descend).unwrap_or(d.descend),
+        };
+        ratios
+            .validate()
+            .map_err(|e| self.err("mission.ratios", e.to_string()))?;
+        let mut segments = Vec::new();
+        for (i, s) in segs.iter().enumerate() {
+            let key = "mission.segments";
+            let mode = match (s.mode.to_ascii_lowercase().as_str(), s.thrust, s.motor_speeds) {
+                ("ascend", None, None) => FlightMode::Ascend,
+                ("hover", None, None) => FlightMode::Hover,
+                ("descend", None, None) => FlightMode::Descend,
+                ("thrust", Some(t), None) => FlightMode::Thrust(t),
+                ("speeds", None, Some(w)) => FlightMode::Speeds(w),
+                (mode, _, _) => {
+                    return Err(self.err(
+                        key,
+                        format!(
+                            "segment {}: mode '{mode}' with these keys is not a mode (ascend, hover, descend; thrust = N with mode \"thrust\"; motor_speeds = [4 × rad/s] with mode \"speeds\")",
+                            i + 1
+                        ),
+                    ))
+                }
+            };
+            segments.push(Segment {
+                mode,
+                duration: s.duration,
+            });
+        }
+        let schedule = Schedule { segments };
+        schedule
+            .validate()
+            .map_err(|e| self.err("mission.segments", e.to_string()))?;
+        Ok((schedule, ratios))
+    }
+
+    /// What no closed-loop mission has: open-loop segments.
+    fn no_segments(&self, m: &MissionT) -> Result<(), ScenarioError> {
         if m.segments.is_some() || m.ratios.is_some() {
             return Err(self.err("mission.segments", "a closed-loop scenario follows mission.waypoints, circle or figure_eight, not segments"));
         }
-        if nrefs != 1 {
-            return Err(self.err(
-                "mission",
-                "give exactly one of mission.waypoints, mission.circle, mission.figure_eight",
-            ));
-        }
-        let reference = if let Some(w) = &m.waypoints {
-            Reference::Waypoints(
-                w.iter()
-                    .map(|w| Waypoint {
-                        pos: w.position,
-                        yaw: w.yaw_deg.to_radians(),
-                        hold: w.hold,
-                    })
-                    .collect(),
-            )
-        } else {
-            if kind != ModelKind::Quad3d {
+        Ok(())
+    }
+
+    fn exactly_one(&self) -> ScenarioError {
+        self.err(
+            "mission",
+            "give exactly one of mission.waypoints, mission.circle, mission.figure_eight",
+        )
+    }
+
+    fn waypoint_list(w: &[super::file::WaypointT]) -> Vec<Waypoint> {
+        w.iter()
+            .map(|w| Waypoint {
+                pos: w.position,
+                yaw: w.yaw_deg.to_radians(),
+                hold: w.hold,
+            })
+            .collect()
+    }
+
+    /// The waypoints of a closed-loop mission for the 1D and 2D controllers.
+    fn waypoints(&self, m: &MissionT) -> Result<Vec<Waypoint>, ScenarioError> {
+        self.no_segments(m)?;
+        let w = match (&m.waypoints, &m.circle, &m.figure_eight) {
+            (Some(w), None, None) => Self::waypoint_list(w),
+            (None, Some(_), None) | (None, None, Some(_)) => {
                 return Err(self.err(
                     "mission",
                     "circle and figure_eight references are for the 3D model",
-                ));
+                ))
             }
-            if let Some(c) = &m.circle {
+            _ => return Err(self.exactly_one()),
+        };
+        Reference::Waypoints(w.clone())
+            .validate()
+            .map_err(|e| self.err("mission", e.to_string()))?;
+        Ok(w)
+    }
+
+    /// The reference of a closed-loop 3D mission: waypoints, a circle or a figure-eight.
+    fn reference(&self, m: &MissionT) -> Result<Reference, ScenarioError> {
+        self.no_segments(m)?;
+        let reference = match (&m.waypoints, &m.circle, &m.figure_eight) {
+            (Some(w), None, None) => Reference::Waypoints(Self::waypoint_list(w)),
+            (None, Some(c), None) => {
                 self.finite("mission.circle.center", &c.center)?;
                 Reference::Circle {
                     center: c.center,
@@ -810,8 +486,8 @@ impl Validator<'_> {
                     period: c.period,
                     duration: c.duration,
                 }
-            } else {
-                let e = m.figure_eight.as_ref().expect("one reference is present");
+            }
+            (None, None, Some(e)) => {
                 self.finite("mission.figure_eight.center", &e.center)?;
                 Reference::FigureEight {
                     center: e.center,
@@ -821,11 +497,12 @@ impl Validator<'_> {
                     duration: e.duration,
                 }
             }
+            _ => return Err(self.exactly_one()),
         };
         reference
             .validate()
             .map_err(|e| self.err("mission", e.to_string()))?;
-        Ok(MissionChoice::Reference(reference))
+        Ok(reference)
     }
 
     fn initial(
@@ -857,6 +534,7 @@ impl Validator<'_> {
                 let mut x = vec![
                     p[0], p[1], p[2], vel[0], vel[1], vel[2], q.w, q.i, q.j, q.k, w[0], w[1], w[2],
                 ];
+                debug_assert_eq!(x.len(), QUAT.end + 3);
                 if motors {
                     let wm = i.motor_speed.unwrap_or_else(|| v.hover_speed(g));
                     if !(wm.is_finite() && wm >= 0.0) {
@@ -865,7 +543,7 @@ impl Validator<'_> {
                             format!("must be a non-negative number of rad/s, got {wm}"),
                         ));
                     }
-                    x.extend_from_slice(&[wm; 4]);
+                    x.extend_from_slice(&[wm; MOTORS.end - MOTORS.start]);
                 } else if i.motor_speed.is_some() {
                     return Err(self.err(
                         "initial.motor_speed",
@@ -879,18 +557,7 @@ impl Validator<'_> {
 
     /// Refuses runs whose step or tick count alone would exhaust memory or time (a typo like
     /// `dt = 1e-12`), before anything is allocated.
-    fn work(
-        &self,
-        m: &MissionChoice,
-        method: &Method,
-        timing: &Timing,
-    ) -> Result<(), ScenarioError> {
-        let duration = match m {
-            MissionChoice::Segments { segments, .. } => {
-                segments.iter().map(|s| s.duration).sum::<f64>()
-            }
-            MissionChoice::Reference(r) => r.duration(),
-        };
+    fn work(&self, duration: f64, method: &Method, timing: &Timing) -> Result<(), ScenarioError> {
         let check = |key: &str, count: f64, what: &str| {
             if count > MAX_STEPS {
                 Err(self.err(

@@ -1,0 +1,247 @@
+//! What a flight achieved: the metrics a sweep's summary reports per sample, accumulated row by
+//! row so that batched flights need no trajectory.
+
+use quadsim::model::quad3d::{quaternion, rotation};
+use quadsim::reference::Reference;
+use quadsim::scenario::{ModelKind, Scenario};
+use quadsim::trajectory::Trajectory;
+
+/// What a flight achieved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Metrics {
+    /// Distance to the final reference point at the end [m] (NaN open loop).
+    pub final_error: f64,
+    /// RMS distance to the reference over the flight [m] (NaN open loop).
+    pub rms_error: f64,
+    /// Largest tilt of the body z axis from vertical [deg] (0 for 1D).
+    pub max_tilt_deg: f64,
+    /// Time with a motor command at its limit [s].
+    pub saturation_time: f64,
+    /// Last time the distance to the reference exceeded 5 cm [s] (NaN open loop).
+    pub settling_time: f64,
+    /// The flight failed: the solver stopped, a state went non-finite, or the body turned over.
+    pub crashed: bool,
+}
+
+pub(crate) const METRICS: [&str; 6] = [
+    "final_error [m]",
+    "rms_error [m]",
+    "max_tilt [deg]",
+    "saturation_time [s]",
+    "settling_time [s]",
+    "crashed",
+];
+
+fn position(kind: ModelKind, x: &[f64]) -> [f64; 3] {
+    match kind {
+        ModelKind::Quad1d => [0.0, 0.0, x[0]],
+        ModelKind::Quad2d => [0.0, x[0], x[1]],
+        ModelKind::Quad3d => [x[0], x[1], x[2]],
+    }
+}
+
+/// The metrics of a flight.
+pub fn metrics(s: &Scenario, tr: &Trajectory) -> Metrics {
+    let mut acc = MetricsAcc::new(s);
+    let k = tr.input_columns.len();
+    for i in 0..tr.len() {
+        acc.push(tr.t[i], tr.row(i), &tr.u[i * k..(i + 1) * k]);
+    }
+    acc.finish()
+}
+
+/// The metrics of a flight, accumulated row by row (the rows of its trajectory, in time
+/// order), so that batched flights need no trajectory.
+#[derive(Debug, Clone)]
+pub struct MetricsAcc<'a> {
+    s: &'a Scenario,
+    /// The reference closed-loop flights track (`None` open loop).
+    reference: Option<Reference>,
+    rows: usize,
+    first_t: f64,
+    /// The last row: time, squared distance to the reference, a command at its limit.
+    last: (f64, Option<f64>, bool),
+    sum: f64,
+    settle: f64,
+    tilt: f64,
+    /// Lowest vertical component of the body z axis so far (3D).
+    lowest_cos: f64,
+    sat: f64,
+    finite: bool,
+}
+
+impl<'a> MetricsAcc<'a> {
+    /// No rows yet, for a flight of scenario `s`.
+    pub fn new(s: &'a Scenario) -> Self {
+        MetricsAcc {
+            s,
+            reference: s.plan.closed_loop().then(|| s.plan.reference()),
+            rows: 0,
+            first_t: 0.0,
+            last: (0.0, None, false),
+            sum: 0.0,
+            settle: 0.0,
+            tilt: 0.0,
+            lowest_cos: 1.0,
+            sat: 0.0,
+            finite: true,
+        }
+    }
+
+    /// Adds the row at time `t`: state `x`, recorded inputs `u` (empty open loop).
+    pub fn push(&mut self, t: f64, x: &[f64], u: &[f64]) {
+        let s = self.s;
+        // v·0 is ±0 for a finite v and NaN otherwise: sums (four independent ones, not a chain
+        // of dependent additions) instead of a branch per value.
+        let mut zero = [0.0f64; 4];
+        let chunks = x.chunks_exact(4);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for (z, v) in zero.iter_mut().zip(c) {
+                *z += v * 0.0;
+            }
+        }
+        let tail: f64 = rest.iter().map(|v| v * 0.0).sum();
+        self.finite &= !(zero.iter().sum::<f64>() + tail).is_nan();
+        if self.rows == 0 {
+            self.first_t = t;
+        } else {
+            // The previous row holds until this one.
+            let (t0, d0, limit0) = self.last;
+            if let Some(d2) = d0 {
+                self.sum += d2 * (t - t0);
+            }
+            if limit0 {
+                self.sat += t - t0;
+            }
+        }
+        let kind = s.kind();
+        let p = position(kind, x);
+        // The squared distance (its root is taken once, for the final error).
+        let d2 = self.reference.as_ref().map(|r| {
+            let r = r.at(t).pos;
+            // 1D and 2D compare only the coordinates they have.
+            match kind {
+                ModelKind::Quad1d => (p[2] - r[2]).powi(2),
+                ModelKind::Quad2d => (p[1] - r[1]).powi(2) + (p[2] - r[2]).powi(2),
+                ModelKind::Quad3d => (0..3).map(|k| (p[k] - r[k]).powi(2)).sum(),
+            }
+        });
+        if d2.is_some_and(|d2| d2 > 0.05 * 0.05) {
+            self.settle = t;
+        }
+        match kind {
+            ModelKind::Quad1d => {}
+            ModelKind::Quad2d => self.tilt = self.tilt.max(x[2].abs().to_degrees()),
+            // The tilt is acos of the body z axis' vertical component, which falls as the
+            // tilt grows: keep the lowest (one acos per flight, not per row).
+            ModelKind::Quad3d => {
+                let c = rotation(&quaternion(x))[2][2].clamp(-1.0, 1.0);
+                self.lowest_cos = self.lowest_cos.min(c);
+            }
+        }
+        let (lo, hi) = (s.vehicle.omega_min, s.vehicle.omega_max);
+        let limit = !u.is_empty()
+            && match kind {
+                ModelKind::Quad3d => u.iter().any(|w| *w >= hi * (1.0 - 1e-12) || *w <= lo),
+                ModelKind::Quad1d => {
+                    u[0] >= 4.0 * s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || u[0] <= 0.0
+                }
+                ModelKind::Quad2d => u
+                    .iter()
+                    .any(|f| *f >= s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || *f <= 0.0),
+            };
+        self.last = (t, d2, limit);
+        self.rows += 1;
+    }
+
+    /// The metrics of the rows pushed.
+    pub fn finish(&self) -> Metrics {
+        let s = self.s;
+        let nan = f64::NAN;
+        if self.rows == 0 || !self.finite {
+            return Metrics::failed();
+        }
+        let closed = s.plan.closed_loop();
+        let duration = self.last.0 - self.first_t;
+        let tilt = match s.kind() {
+            ModelKind::Quad3d => self.lowest_cos.acos().to_degrees(),
+            _ => self.tilt,
+        };
+        Metrics {
+            final_error: if closed {
+                self.last.1.map_or(nan, f64::sqrt)
+            } else {
+                nan
+            },
+            rms_error: if closed && duration > 0.0 {
+                (self.sum / duration).sqrt()
+            } else {
+                nan
+            },
+            max_tilt_deg: tilt,
+            saturation_time: self.sat,
+            settling_time: if closed { self.settle } else { nan },
+            crashed: tilt > 90.0,
+        }
+    }
+}
+
+impl Metrics {
+    /// The metrics of a flight that failed: all NaN, crashed.
+    pub fn failed() -> Metrics {
+        Metrics {
+            final_error: f64::NAN,
+            rms_error: f64::NAN,
+            max_tilt_deg: f64::NAN,
+            saturation_time: f64::NAN,
+            settling_time: f64::NAN,
+            crashed: true,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_follow_their_definitions_and_a_non_finite_row_is_a_crash() {
+        let text = "[model]\nkind = \"3d\"\n[solver]\nmethod = \"rk4\"\ndt = 0.01\n\
+                    [controller]\nkind = \"geometric\"\n[mission]\n\
+                    waypoints = [{ position = [0.0, 0.0, 1.0], hold = 2.0 }]\n";
+        let s = quadsim::scenario::parse(text, std::path::Path::new("m.toml")).unwrap();
+        let hover = s.vehicle.hover_speed(s.g);
+        let row = |z: f64, roll: f64| {
+            let mut x = vec![0.0; 17];
+            x[2] = z;
+            x[6] = (roll / 2.0).cos();
+            x[7] = (roll / 2.0).sin();
+            x
+        };
+        let mut acc = MetricsAcc::new(&s);
+        // 0.1 m low for 1 s, on the setpoint for 1 s; tilted 30° once; motors at the top limit
+        // during the first second.
+        acc.push(0.0, &row(0.9, 0.0), &[s.vehicle.omega_max; 4]);
+        acc.push(1.0, &row(1.0, 30f64.to_radians()), &[hover; 4]);
+        acc.push(2.0, &row(1.0, 0.0), &[hover; 4]);
+        let m = acc.finish();
+        assert_eq!(m.final_error, 0.0);
+        assert!(
+            (m.rms_error - (0.01f64 * 1.0 / 2.0).sqrt()).abs() < 1e-15,
+            "{m:?}"
+        );
+        assert!((m.max_tilt_deg - 30.0).abs() < 1e-9, "{m:?}");
+        assert_eq!(
+            (m.saturation_time, m.settling_time, m.crashed),
+            (1.0, 0.0, false)
+        );
+        let mut bad = MetricsAcc::new(&s);
+        bad.push(0.0, &row(1.0, 0.0), &[hover; 4]);
+        let mut x = row(1.0, 0.0);
+        x[16] = f64::INFINITY;
+        bad.push(1.0, &x, &[hover; 4]);
+        let m = bad.finish();
+        assert!(m.crashed && m.final_error.is_nan() && m.rms_error.is_nan());
+    }
+}

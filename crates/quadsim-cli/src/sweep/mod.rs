@@ -1,0 +1,449 @@
+//! `quadsim sweep`: many flights of one scenario, each with some values varied, in parallel.
+//!
+//! A scenario's `[sweep]` table lists the variations:
+//!
+//! ```toml
+//! [sweep]
+//! samples = 1000            # default for --samples
+//! seed = 1                  # default for --seed
+//!
+//! [[sweep.vary]]
+//! key = "vehicle.mass"      # any numeric value of the scenario, indices in brackets:
+//! uniform = [0.027, 0.033]  #   "initial.position[2]", "mission.waypoints[1].position[0]"
+//!
+//! [[sweep.vary]]
+//! key = "initial.attitude_deg[0]"
+//! normal = { mean = 0.0, sd = 5.0, low = -15.0, high = 15.0 }
+//!
+//! [[sweep.vary]]
+//! key = "controller.geometric.kp_att"
+//! grid = [200.0, 310.0, 400.0]
+//! ```
+//!
+//! Sample i takes grid point i mod G (grids combine as a Cartesian product, the first varying
+//! slowest) and draws its random values from its own generator, seeded by (seed, i): results do
+//! not depend on the thread count or on the order samples run in. Each sample yields a summary
+//! row (its values and metrics) streamed to CSV in sample order; memory holds one batch of rows,
+//! not the trajectories. `--shard K/N` runs a contiguous slice and [`merge`] joins slices into
+//! the unsharded summary, byte for byte. See `docs/sweeps.md`.
+
+mod metrics;
+mod spec;
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use quadsim::scenario::{Scenario, ScenarioError};
+use rayon::prelude::*;
+
+use metrics::{metrics, Metrics, MetricsAcc, METRICS};
+use spec::Sweep;
+
+/// The metrics of samples `first..first + scenarios.len()` (the CSV of the whole trajectory for
+/// samples below `keep`). Closed-loop 3D flights that can share SIMD lanes fly together
+/// (`sim::batch`, bitwise the same rows as one by one); the others, and kept samples, one by
+/// one.
+fn run_samples(
+    scenarios: &[Result<Scenario, ScenarioError>],
+    first: usize,
+    keep: usize,
+) -> Vec<(Metrics, Option<String>)> {
+    let one = |s: &Result<Scenario, ScenarioError>, i: usize| match s {
+        Ok(s) => match s.simulate() {
+            Ok(tr) => (
+                metrics(s, &tr),
+                (i < keep).then(|| quadsim::report::csv::to_csv(&tr)),
+            ),
+            Err(_) => (Metrics::failed(), None),
+        },
+        Err(_) => (Metrics::failed(), None),
+    };
+    let batch: Option<(Vec<&Scenario>, Vec<quadsim::sim::batch::Flight3d>)> = (first >= keep)
+        .then(|| {
+            scenarios
+                .iter()
+                .map(|s| {
+                    let s = s.as_ref().ok()?;
+                    Some((s, s.flight_3d()?))
+                })
+                .collect::<Option<Vec<_>>>()
+        })
+        .flatten()
+        .map(|v| v.into_iter().unzip());
+    if let Some((ss, flights)) = batch {
+        let method = &ss[0].method;
+        if ss.iter().all(|s| s.method == *method) {
+            let mut accs: Vec<MetricsAcc> = ss.iter().map(|s| MetricsAcc::new(s)).collect();
+            if let Ok(ok) =
+                quadsim::sim::batch::simulate_3d_batch(&flights, method, |i, t, x, u| {
+                    accs[i].push(t, x, u)
+                })
+            {
+                return accs
+                    .iter()
+                    .zip(ok)
+                    .map(|(a, ok)| (if ok { a.finish() } else { Metrics::failed() }, None))
+                    .collect();
+            }
+        }
+    }
+    scenarios
+        .iter()
+        .enumerate()
+        .map(|(k, s)| one(s, first + k))
+        .collect()
+}
+
+/// How to run a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepOptions {
+    /// Samples (default: the file's).
+    pub samples: Option<usize>,
+    /// Seed (default: the file's).
+    pub seed: Option<u64>,
+    /// Threads (default: all cores).
+    pub jobs: Option<usize>,
+    /// Keep the whole trajectories (CSV) of the first K samples.
+    pub keep: usize,
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// Show a progress bar.
+    pub progress: bool,
+    /// Run only slice K (1-based) of N contiguous, deterministic slices of the samples.
+    pub shard: Option<(usize, usize)>,
+}
+
+/// Aggregate statistics of one metric.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Aggregate {
+    /// Metric name.
+    pub name: &'static str,
+    /// Samples with a finite value.
+    pub count: usize,
+    /// Mean.
+    pub mean: f64,
+    /// 5th, 50th and 95th percentiles.
+    pub p5: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+/// What a sweep produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepReport {
+    /// Samples run.
+    pub samples: usize,
+    /// Samples that crashed.
+    pub crashed: usize,
+    /// Per-metric statistics (the numeric metrics).
+    pub aggregates: Vec<Aggregate>,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs the sweep in `path`.
+pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow::Error> {
+    let sweep = Sweep::load(path)?;
+    let samples = opts.samples.unwrap_or(sweep.samples);
+    let seed = opts.seed.unwrap_or(sweep.seed);
+    anyhow::ensure!(samples >= 1, "--samples must be at least 1");
+    let (first, last) = match opts.shard {
+        None => (0, samples),
+        Some((k, n)) => {
+            anyhow::ensure!(
+                n >= 1 && (1..=n).contains(&k),
+                "--shard K/N needs 1 ≤ K ≤ N, got {k}/{n}"
+            );
+            ((k - 1) * samples / n, k * samples / n)
+        }
+    };
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(j) = opts.jobs {
+            anyhow::ensure!(j >= 1, "--jobs must be at least 1");
+            b = b.num_threads(j);
+        }
+        b.build()?
+    };
+    quadsim::report::create_out_dir(&opts.out_dir)?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".into());
+    let stem = match opts.shard {
+        None => format!("{name}_summary"),
+        Some((k, n)) => format!("{name}_summary.shard{k}of{n}"),
+    };
+    let summary_path = opts.out_dir.join(format!("{stem}.csv"));
+    let tmp_path = opts
+        .out_dir
+        .join(format!(".{stem}.csv.{}.tmp", std::process::id()));
+    let mut out = std::io::BufWriter::new(std::fs::File::create(&tmp_path)?);
+    let mut header = String::from("sample");
+    for v in &sweep.vary {
+        let _ = write!(header, ",{}", v.key);
+    }
+    for m in METRICS {
+        let _ = write!(header, ",{m}");
+    }
+    writeln!(out, "{header}")?;
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new((last - first) as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} samples  {per_sec}  eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 5];
+    let mut crashed = 0;
+    let mut files = Vec::new();
+    let batch = 1024;
+    let mut start = first;
+    while start < last {
+        let end = (start + batch).min(last);
+        // Groups of 64 samples: enough for whole groups of SIMD lanes, small enough to
+        // spread over the threads and to move the progress bar.
+        let rows: Vec<(Vec<f64>, Metrics, Option<String>)> = pool.install(|| {
+            (start..end)
+                .step_by(64)
+                .collect::<Vec<_>>()
+                .into_par_iter()
+                .flat_map_iter(|g| {
+                    let ids = g..(g + 64).min(end);
+                    let values: Vec<Vec<f64>> =
+                        ids.clone().map(|i| sweep.values(seed, i as u64)).collect();
+                    let scenarios: Vec<_> = values.iter().map(|v| sweep.scenario(v)).collect();
+                    let out = run_samples(&scenarios, g, opts.keep);
+                    bar.inc(ids.len() as u64);
+                    values
+                        .into_iter()
+                        .zip(out)
+                        .map(|(v, (m, keep))| (v, m, keep))
+                })
+                .collect()
+        });
+        for (k, (values, m, keep)) in rows.into_iter().enumerate() {
+            let i = start + k;
+            let mut line = format!("{i}");
+            for v in &values {
+                let _ = write!(line, ",{v}");
+            }
+            let nums = [
+                m.final_error,
+                m.rms_error,
+                m.max_tilt_deg,
+                m.saturation_time,
+                m.settling_time,
+            ];
+            for v in nums {
+                let _ = write!(line, ",{v}");
+            }
+            let _ = write!(line, ",{}", u8::from(m.crashed));
+            writeln!(out, "{line}")?;
+            for (c, v) in columns.iter_mut().zip(nums) {
+                if v.is_finite() {
+                    c.push(v);
+                }
+            }
+            crashed += usize::from(m.crashed);
+            if let Some(csv) = keep {
+                let p = opts.out_dir.join(format!("{name}_sample{i}.csv"));
+                quadsim::report::write_atomic(&p, csv.as_bytes())?;
+                files.push(p);
+            }
+        }
+        start = end;
+    }
+    bar.finish_and_clear();
+    out.flush()?;
+    drop(out);
+    std::fs::rename(&tmp_path, &summary_path)?;
+    let mat_path = opts.out_dir.join(format!("{stem}.mat"));
+    write_summary_mat(&summary_path, &mat_path, seed)?;
+    for c in &mut columns {
+        c.sort_by(f64::total_cmp);
+    }
+    let fig = metrics_figure(&name, &columns);
+    let mut figs = fig.write(
+        &opts.out_dir.join(format!("{stem}_metrics")),
+        &[
+            quadsim::report::figure::Format::Png,
+            quadsim::report::figure::Format::Svg,
+        ],
+    )?;
+    files.insert(0, summary_path);
+    files.insert(1, mat_path);
+    files.append(&mut figs);
+    let aggregates = columns
+        .iter()
+        .zip(METRICS)
+        .map(|(c, name)| {
+            let q = |p: f64| {
+                if c.is_empty() {
+                    f64::NAN
+                } else {
+                    c[((c.len() - 1) as f64 * p).round() as usize]
+                }
+            };
+            Aggregate {
+                name,
+                count: c.len(),
+                mean: if c.is_empty() {
+                    f64::NAN
+                } else {
+                    c.iter().sum::<f64>() / c.len() as f64
+                },
+                p5: q(0.05),
+                p50: q(0.5),
+                p95: q(0.95),
+                max: c.last().copied().unwrap_or(f64::NAN),
+            }
+        })
+        .collect();
+    Ok(SweepReport {
+        samples: last - first,
+        crashed,
+        aggregates,
+        files,
+    })
+}
+
+/// The summary CSV as a MAT-file: `columns` (the CSV header), `seed` and `summary` (samples ×
+/// columns, doubles). The matrix is streamed a column at a time, one pass over the CSV per
+/// column: memory is one column, not the whole summary.
+fn write_summary_mat(csv: &Path, mat: &Path, seed: u64) -> Result<(), anyhow::Error> {
+    use std::io::BufRead;
+    let lines =
+        || -> std::io::Result<_> { Ok(std::io::BufReader::new(std::fs::File::open(csv)?).lines()) };
+    let mut first = lines()?;
+    let header = first.next().transpose()?.unwrap_or_default();
+    let cols = header.split(',').count();
+    let mut rows = 0;
+    for line in first {
+        line?;
+        rows += 1;
+    }
+    let mut m = quadsim::report::mat::MatFile::new("quadsim sweep summary");
+    m.push("columns", quadsim::report::mat::MatValue::text(&header));
+    m.push("seed", quadsim::report::mat::MatValue::scalar(seed as f64));
+    m.write_streamed(mat, "summary", rows, cols, |j, out| {
+        for line in lines()?.skip(1) {
+            let line = line?;
+            let v = line.split(',').nth(j).unwrap_or("");
+            out.push(v.parse::<f64>().unwrap_or(f64::NAN));
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+fn metrics_figure(name: &str, columns: &[Vec<f64>]) -> quadsim::report::figure::Figure {
+    use quadsim::report::figure::{Figure, Panel, Series, Style};
+    let mut panels = Vec::new();
+    for (c, metric) in columns.iter().zip(METRICS) {
+        if c.is_empty() {
+            continue;
+        }
+        let (mut lo, hi) = (c[0], c[c.len() - 1]); // sorted
+        let bins = 30;
+        let w = if hi > lo {
+            (hi - lo) / bins as f64
+        } else {
+            // All samples equal: one bar in the middle of a small range around the value.
+            let span = if lo == 0.0 { 1.0 } else { 0.2 * lo.abs() };
+            lo -= 0.5 * span;
+            span / bins as f64
+        };
+        let mut counts = vec![0.0; bins];
+        for v in c {
+            let k = (((v - lo) / w) as usize).min(bins - 1);
+            counts[k] += 1.0;
+        }
+        let (mut x, mut y) = (vec![lo], vec![0.0]);
+        for (k, n) in counts.iter().enumerate() {
+            let a = lo + k as f64 * w;
+            x.extend([a, a + w]);
+            y.extend([*n, *n]);
+        }
+        x.push(lo + bins as f64 * w);
+        y.push(0.0);
+        panels.push(Panel {
+            title: format!("{metric}: {} samples", c.len()),
+            x_label: metric.to_string(),
+            y_label: "Samples per bin".into(),
+            series: vec![Series {
+                label: "histogram".into(),
+                x,
+                y,
+                style: Style::Line,
+            }],
+            vlines: Vec::new(),
+        });
+    }
+    let n = panels.len().max(1) as u32;
+    Figure {
+        title: format!("{name}: distribution of the metrics"),
+        panels,
+        note: None,
+        width: 1000,
+        path3d: None,
+        height: 140 + 300 * n,
+    }
+}
+
+/// Merges shard summaries into one, as the unsharded run would have written it: same header,
+/// rows in sample order, every sample exactly once.
+pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, anyhow::Error> {
+    anyhow::ensure!(!inputs.is_empty(), "give the shard summaries to merge");
+    let mut header: Option<String> = None;
+    let mut rows: Vec<(usize, String)> = Vec::new();
+    for p in inputs {
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))?;
+        let mut lines = text.lines();
+        let h = lines.next().unwrap_or_default().to_string();
+        match &header {
+            None => header = Some(h),
+            Some(h0) => anyhow::ensure!(
+                *h0 == h,
+                "{}: its columns differ from the first shard's",
+                p.display()
+            ),
+        }
+        for l in lines {
+            let i: usize = l
+                .split(',')
+                .next()
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| anyhow::anyhow!("{}: a row without a sample number", p.display()))?;
+            rows.push((i, l.to_string()));
+        }
+    }
+    rows.sort_by_key(|r| r.0);
+    for (k, r) in rows.iter().enumerate() {
+        anyhow::ensure!(
+            r.0 == k,
+            "sample {k} is missing or repeated in the shards (found sample {})",
+            r.0
+        );
+    }
+    let mut text = header.unwrap_or_default();
+    text.push('\n');
+    for (_, l) in &rows {
+        text.push_str(l);
+        text.push('\n');
+    }
+    quadsim::report::write_atomic(out, text.as_bytes())?;
+    Ok(rows.len())
+}
