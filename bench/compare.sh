@@ -26,7 +26,7 @@ trap 'rm -rf "$RAW" "$SWEEP_OUT"' EXIT
 OUT="$ROOT/bench/RESULTS.md"
 
 echo "== building bench_cases and quadsim (release)" >&2
-cargo build --release -p quadsim --example bench_cases --bin quadsim >&2
+cargo build --release -p quadsim --example bench_cases -p quadsim-cli --bin quadsim >&2
 
 if ! command -v octave-cli >/dev/null 2>&1; then
     echo "== installing Octave" >&2

@@ -176,6 +176,7 @@ impl Reference {
     }
 
     /// The flat output (position, velocity, acceleration, yaw) at time `t` [s].
+    #[inline]
     pub fn at(&self, t: f64) -> FlatOutput {
         match self {
             Reference::Open { .. } => FlatOutput::default(),

@@ -346,22 +346,27 @@ pub fn generic(s: Titles<'_>, traj: &Trajectory) -> Vec<(String, Figure)> {
         units
             .iter()
             .map(|u| {
-                let comps: Vec<(String, Vec<f64>)> = columns
+                let group: Vec<(usize, &Column)> = columns
                     .iter()
                     .enumerate()
                     .filter(|(_, c)| c.unit == *u)
-                    .map(|(j, c)| (c.label.to_string(), values(j)))
                     .collect();
-                let title = if comps.len() == 1 {
-                    comps[0].0.clone()
-                } else {
-                    comps
+                let comps: Vec<(String, Vec<f64>)> = group
+                    .iter()
+                    .map(|(j, c)| (c.label.to_string(), values(*j)))
+                    .collect();
+                let join = |f: fn(&Column) -> &str| {
+                    group
                         .iter()
-                        .map(|c| c.0.as_str())
+                        .map(|(_, c)| f(c))
                         .collect::<Vec<_>>()
                         .join(", ")
                 };
-                panel(traj, &title, &format!("[{u}]"), &comps)
+                let (title, y_label) = match group.as_slice() {
+                    [(_, c)] => (c.label.to_string(), c.axis_label()),
+                    _ => (join(|c| c.label), format!("{} [{u}]", join(|c| c.name))),
+                };
+                panel(traj, &title, &y_label, &comps)
             })
             .collect::<Vec<_>>()
     };

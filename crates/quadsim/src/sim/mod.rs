@@ -152,20 +152,11 @@ where
             mode: controller.describe(seg, &reference.target(seg, start)),
             source,
         };
-        // The row at time t of state y (plant, then controller), whose command was u.
-        let push = |traj: &mut Trajectory, t: f64, y: &[f64], u: &D::Input| {
-            let (x, xc) = y.split_at(n);
-            let target = reference.target(seg, t);
-            let obs = Observation {
-                t,
-                segment: seg,
-                x,
-                state: xc,
-                target: &target,
-            };
-            traj.t.push(t);
-            traj.x.extend_from_slice(x);
-            controller.record(&obs, u, &mut traj.u);
+        // The row of `obs`, whose command was `u`.
+        let push = |traj: &mut Trajectory, obs: &Observation<'_>, u: &D::Input| {
+            traj.t.push(obs.t);
+            traj.x.extend_from_slice(obs.x);
+            controller.record(obs, u, &mut traj.u);
         };
         match *timing {
             Timing::Continuous => {
@@ -212,7 +203,7 @@ where
                         target: &target,
                     };
                     let u = controller.command(&obs, &mut rate);
-                    push(traj, t, y, &u);
+                    push(traj, &obs, &u);
                 });
                 pieces.end_state(contact, &mut s);
             }
@@ -232,7 +223,7 @@ where
                     };
                     let u = controller.command(&obs, &mut rate);
                     if traj.t.is_empty() || k > 0 {
-                        push(&mut traj, t, &s, &u);
+                        push(&mut traj, &obs, &u);
                     }
                     let t1 = if k + 1 == ticks {
                         end
@@ -296,7 +287,7 @@ where
                         target: &target,
                     };
                     let u = controller.command(&obs, &mut rate);
-                    push(&mut traj, end, &s, &u);
+                    push(&mut traj, &obs, &u);
                 }
             }
         }
