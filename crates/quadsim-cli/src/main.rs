@@ -15,7 +15,7 @@ use quadsim::lab::{final_states_table, run_lab, LabConfig};
 use quadsim::model::Vehicle;
 use quadsim::reference::ThrustRatios;
 use quadsim::report::figure::Format;
-use quadsim::scenario::{ModelKind, Plan, Scenario};
+use quadsim::scenario::{ModelKind, Scenario};
 
 /// quadsim: quadcopter simulation, from the lab's 1D and 2D models to the full 3D vehicle.
 ///
@@ -218,12 +218,7 @@ fn describe(s: &Scenario) -> String {
         }
         ModelKind::Quad3d => "3D model",
     };
-    let ctrl = match &s.plan {
-        Plan::OpenLoop { .. } => "open loop",
-        Plan::Altitude { .. } => "altitude PID",
-        Plan::Planar { .. } => "planar cascade",
-        Plan::Geometric { .. } => "geometric SE(3) controller",
-    };
+    let ctrl = s.plan.controller_label();
     let duration = s.plan.duration();
     format!(
         "{}: {model}, {}, {ctrl}, {duration} s, {}",

@@ -5,21 +5,23 @@
 //! unknown keys and wrong types (the TOML reader's message has the line and column); validation
 //! then checks values and their combination (a negative mass, a hover beyond the motors' limit,
 //! a controller that does not fit the model) and reports `key` and its line in the file. A
-//! validated scenario's [`Plan`] can only express the combinations that fly: open loop with any
-//! model, the altitude PID with the 1D model, the planar cascade with the 2D model, the
-//! geometric controller with the 3D model.
+//! validated scenario's [`Plan`] is open loop with any model, or a closed-loop controller
+//! ([`FlightController`]: the altitude PID, the planar cascade, the geometric controller),
+//! which brings its model, tracking a reference.
 
+pub mod controllers;
 mod file;
 mod validate;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use crate::control::{
-    AltitudeGains, AltitudePid, Geometric, GeometricGains, OpenLoop, Planar, PlanarGains, Timing,
-};
+pub use controllers::FlightController;
+
+use crate::control::{OpenLoop, Timing};
 use crate::model::{Ground, Layout, Quad1d, Quad2d, Quad3d, Vehicle};
-use crate::reference::{Reference, Schedule, ThrustRatios, Waypoint};
+use crate::reference::{Reference, Schedule, ThrustRatios};
 use crate::report::figure::Format;
 use crate::sim::batch::Flight3d;
 use crate::sim::{fly, Flight, Method, SimError};
@@ -98,7 +100,7 @@ impl Model3d {
     }
 }
 
-/// The model of an open-loop scenario.
+/// A model as a scenario chooses it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ModelChoice {
     /// The 1D vertical model.
@@ -109,9 +111,20 @@ pub enum ModelChoice {
     Quad3d(Model3d),
 }
 
-/// What a scenario flies: a model with a controller and what it follows, in the combinations
-/// that exist.
-#[derive(Debug, Clone, PartialEq)]
+impl ModelChoice {
+    /// Which model.
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            ModelChoice::Quad1d => ModelKind::Quad1d,
+            ModelChoice::Quad2d => ModelKind::Quad2d,
+            ModelChoice::Quad3d(_) => ModelKind::Quad3d,
+        }
+    }
+}
+
+/// What a scenario flies: a model open loop through timed segments, or a closed-loop
+/// controller (which implies its model) tracking a reference.
+#[derive(Debug, Clone)]
 pub enum Plan {
     /// Open loop: timed segments set the motors (any model).
     OpenLoop {
@@ -122,63 +135,33 @@ pub enum Plan {
         /// Mode thrust ratios.
         ratios: ThrustRatios,
     },
-    /// The 1D model under the altitude PID, holding the waypoints' heights in turn.
-    Altitude {
-        /// Gains.
-        gains: AltitudeGains,
-        /// Conditional integration on saturation.
-        anti_windup: bool,
-        /// Setpoints (their z) and hold times.
-        waypoints: Vec<Waypoint>,
-    },
-    /// The 2D model under the planar cascade, holding the waypoints' (y, z) in turn.
-    Planar {
-        /// Gains.
-        gains: PlanarGains,
-        /// Setpoints (their y and z) and hold times.
-        waypoints: Vec<Waypoint>,
-    },
-    /// The 3D model under the geometric controller, tracking a reference.
-    Geometric {
-        /// The 3D model's options.
-        model: Model3d,
-        /// Gains.
-        gains: GeometricGains,
+    /// A controller tracking a reference (waypoints for the 1D and 2D models).
+    ClosedLoop {
+        /// The controller, with its gains and model.
+        controller: Arc<dyn FlightController>,
         /// What it tracks.
         reference: Reference,
     },
 }
 
 impl Plan {
-    /// Which model.
-    pub fn kind(&self) -> ModelKind {
+    /// The model.
+    pub fn model(&self) -> ModelChoice {
         match self {
-            Plan::OpenLoop {
-                model: ModelChoice::Quad1d,
-                ..
-            }
-            | Plan::Altitude { .. } => ModelKind::Quad1d,
-            Plan::OpenLoop {
-                model: ModelChoice::Quad2d,
-                ..
-            }
-            | Plan::Planar { .. } => ModelKind::Quad2d,
-            Plan::OpenLoop {
-                model: ModelChoice::Quad3d(_),
-                ..
-            }
-            | Plan::Geometric { .. } => ModelKind::Quad3d,
+            Plan::OpenLoop { model, .. } => *model,
+            Plan::ClosedLoop { controller, .. } => controller.model(),
         }
     }
 
+    /// Which model.
+    pub fn kind(&self) -> ModelKind {
+        self.model().kind()
+    }
+
     /// The 3D model's options (3D scenarios only).
-    pub fn model3d(&self) -> Option<&Model3d> {
-        match self {
-            Plan::OpenLoop {
-                model: ModelChoice::Quad3d(m),
-                ..
-            }
-            | Plan::Geometric { model: m, .. } => Some(m),
+    pub fn model3d(&self) -> Option<Model3d> {
+        match self.model() {
+            ModelChoice::Quad3d(m) => Some(m),
             _ => None,
         }
     }
@@ -187,9 +170,15 @@ impl Plan {
     pub fn controller_name(&self) -> &'static str {
         match self {
             Plan::OpenLoop { .. } => "none",
-            Plan::Altitude { .. } => "altitude",
-            Plan::Planar { .. } => "planar",
-            Plan::Geometric { .. } => "geometric",
+            Plan::ClosedLoop { controller, .. } => controller.key(),
+        }
+    }
+
+    /// The controller for people: "open loop", "altitude PID", ...
+    pub fn controller_label(&self) -> &'static str {
+        match self {
+            Plan::OpenLoop { .. } => "open loop",
+            Plan::ClosedLoop { controller, .. } => controller.label(),
         }
     }
 
@@ -197,32 +186,26 @@ impl Plan {
     pub fn reference(&self) -> Reference {
         match self {
             Plan::OpenLoop { schedule, .. } => schedule.reference(),
-            Plan::Altitude { waypoints, .. } | Plan::Planar { waypoints, .. } => {
-                Reference::Waypoints(waypoints.clone())
-            }
-            Plan::Geometric { reference, .. } => reference.clone(),
+            Plan::ClosedLoop { reference, .. } => reference.clone(),
         }
     }
 
     /// Whether a controller closes the loop.
     pub fn closed_loop(&self) -> bool {
-        !matches!(self, Plan::OpenLoop { .. })
+        matches!(self, Plan::ClosedLoop { .. })
     }
 
     /// Total duration [s].
     pub fn duration(&self) -> f64 {
         match self {
             Plan::OpenLoop { schedule, .. } => schedule.duration(),
-            Plan::Altitude { waypoints, .. } | Plan::Planar { waypoints, .. } => {
-                waypoints.iter().map(|w| w.hold).sum()
-            }
-            Plan::Geometric { reference, .. } => reference.duration(),
+            Plan::ClosedLoop { reference, .. } => reference.duration(),
         }
     }
 }
 
 /// A validated scenario, ready to run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Scenario {
     /// Name (from the file, or its stem).
     pub name: String,
@@ -287,53 +270,23 @@ impl Scenario {
                     }
                 }
             }
-            Plan::Altitude {
-                gains,
-                anti_windup,
-                waypoints,
-            } => {
-                let pid = AltitudePid::new(v, g, *gains, *anti_windup);
-                let r = Reference::Waypoints(waypoints.clone());
-                fly(&self.flight(Quad1d::new(v, g), pid, r), m)
-            }
-            Plan::Planar { gains, waypoints } => {
-                let c = Planar::new(v, g, *gains);
-                let r = Reference::Waypoints(waypoints.clone());
-                fly(&self.flight(Quad2d::new(v, g), c, r), m)
-            }
-            Plan::Geometric {
-                model,
-                gains,
+            Plan::ClosedLoop {
+                controller,
                 reference,
-            } => fly(&self.geometric(model, gains, reference), m),
+            } => controller.fly(self, reference),
         }
     }
 
-    /// The closed-loop 3D flight of a scenario with the geometric controller (what the SIMD
-    /// batch flies); `None` for any other scenario.
+    /// The closed-loop 3D flight of a scenario as the SIMD batch flies it (the geometric
+    /// controller); `None` for any other scenario.
     pub fn flight_3d(&self) -> Option<Flight3d> {
         match &self.plan {
-            Plan::Geometric {
-                model,
-                gains,
+            Plan::ClosedLoop {
+                controller,
                 reference,
-            } => Some(self.geometric(model, gains, reference)),
-            _ => None,
+            } => controller.flight_3d(self, reference),
+            Plan::OpenLoop { .. } => None,
         }
-    }
-
-    fn geometric(
-        &self,
-        model: &Model3d,
-        gains: &GeometricGains,
-        reference: &Reference,
-    ) -> Flight3d {
-        let (v, g) = (&self.vehicle, self.g);
-        self.flight(
-            model.build(v, g),
-            Geometric::new(v, g, model.layout, *gains),
-            reference.clone(),
-        )
     }
 }
 

@@ -4,7 +4,11 @@
 use std::path::Path;
 
 use super::file::{ControllerT, File, InitialT, MissionT, SolverT, VehicleT};
-use super::{Model3d, ModelChoice, ModelKind, Plan, Scenario, ScenarioError, MAX_STEPS};
+use std::sync::Arc;
+
+use super::controllers::{AltitudeSpec, GeometricSpec, PlanarSpec};
+use super::MAX_STEPS;
+use super::{FlightController, Model3d, ModelChoice, ModelKind, Plan, Scenario, ScenarioError};
 use crate::control::{AltitudeGains, GeometricGains, PlanarGains, Timing};
 use crate::model::quad3d::{MOTORS, QUAT};
 use crate::model::{Ground, Layout, Vehicle};
@@ -12,17 +16,6 @@ use crate::ode::{AbsTol, Ode45Options};
 use crate::reference::{FlightMode, Reference, Schedule, Segment, ThrustRatios, Waypoint};
 use crate::report::figure::Format;
 use crate::sim::Method;
-
-/// The controller a file asks for, with its gains, before it is paired with a mission.
-enum ControllerChoice {
-    None,
-    Altitude {
-        gains: AltitudeGains,
-        anti_windup: bool,
-    },
-    Planar(PlanarGains),
-    Geometric(GeometricGains),
-}
 
 pub(super) struct Validator<'a> {
     pub(super) text: &'a str,
@@ -124,12 +117,12 @@ impl Validator<'_> {
             ));
         }
         let vehicle = self.vehicle(&f.vehicle, g)?;
-        let (controller, timing) = self.controller(&f.controller, kind)?;
         let model3d = Model3d {
             layout,
             motor_dynamics: f.model.motor_dynamics,
             drag: f.model.drag,
         };
+        let (controller, timing) = self.controller(&f.controller, kind, model3d)?;
         let plan = self.plan(&f.mission, kind, controller, model3d)?;
         let x0 = self.initial(&f.initial, kind, &vehicle, g, f.model.motor_dynamics)?;
         let method = self.method(&f.solver)?;
@@ -216,11 +209,14 @@ impl Validator<'_> {
         Ok(out)
     }
 
+    /// The closed-loop controller the file names (`None`: open loop) and when it runs. One
+    /// arm per controller of `controllers.rs`.
     fn controller(
         &self,
         c: &ControllerT,
         kind: ModelKind,
-    ) -> Result<(ControllerChoice, Timing), ScenarioError> {
+        model3d: Model3d,
+    ) -> Result<(Option<Arc<dyn FlightController>>, Timing), ScenarioError> {
         let name = c.kind.as_deref().unwrap_or("none").to_ascii_lowercase();
         let fits = |ok: bool, model: &str| {
             if ok {
@@ -245,8 +241,8 @@ impl Validator<'_> {
                 ));
             }
         }
-        let choice = match name.as_str() {
-            "none" => ControllerChoice::None,
+        let choice: Option<Arc<dyn FlightController>> = match name.as_str() {
+            "none" => None,
             "altitude" => {
                 fits(kind == ModelKind::Quad1d, "1D")?;
                 let d = AltitudeGains::default();
@@ -259,21 +255,21 @@ impl Validator<'_> {
                         Err(self.err(key, format!("must be a non-negative number, got {x}")))
                     }
                 };
-                ControllerChoice::Altitude {
+                Some(Arc::new(AltitudeSpec {
                     gains: AltitudeGains {
                         kp: get(t.and_then(|t| t.kp), d.kp, "controller.altitude.kp")?,
                         ki: get(t.and_then(|t| t.ki), d.ki, "controller.altitude.ki")?,
                         kd: get(t.and_then(|t| t.kd), d.kd, "controller.altitude.kd")?,
                     },
                     anti_windup: t.and_then(|t| t.anti_windup).unwrap_or(true),
-                }
+                }))
             }
             "planar" => {
                 fits(kind == ModelKind::Quad2d, "2D")?;
                 let d = PlanarGains::default();
                 let t = c.planar.as_ref();
                 let get = |v: Option<f64>, dflt: f64, key: &str| self.positive(key, v.unwrap_or(dflt));
-                ControllerChoice::Planar(PlanarGains {
+                Some(Arc::new(PlanarSpec { gains: PlanarGains {
                     kp_y: get(t.and_then(|t| t.kp_y), d.kp_y, "controller.planar.kp_y")?,
                     kd_y: get(t.and_then(|t| t.kd_y), d.kd_y, "controller.planar.kd_y")?,
                     kp_z: get(t.and_then(|t| t.kp_z), d.kp_z, "controller.planar.kp_z")?,
@@ -282,7 +278,7 @@ impl Validator<'_> {
                     kd_roll: get(t.and_then(|t| t.kd_roll), d.kd_roll, "controller.planar.kd_roll")?,
                     max_roll: get(t.and_then(|t| t.max_roll_deg), d.max_roll.to_degrees(), "controller.planar.max_roll_deg")?
                         .to_radians(),
-                })
+                }}))
             }
             "geometric" => {
                 fits(kind == ModelKind::Quad3d, "3D")?;
@@ -295,12 +291,12 @@ impl Validator<'_> {
                         self.positive(key, x)?;
                     }
                 }
-                ControllerChoice::Geometric(GeometricGains {
+                Some(Arc::new(GeometricSpec { model: model3d, gains: GeometricGains {
                     kp_pos,
                     kd_pos,
                     kp_att: self.positive("controller.geometric.kp_att", t.and_then(|t| t.kp_att).unwrap_or(d.kp_att))?,
                     kd_att: self.positive("controller.geometric.kd_att", t.and_then(|t| t.kd_att).unwrap_or(d.kd_att))?,
-                })
+                }}))
             }
             other => {
                 return Err(self.err(
@@ -315,7 +311,7 @@ impl Validator<'_> {
                 rate_hz: self.positive("controller.rate_hz", r)?,
             },
         };
-        if matches!(choice, ControllerChoice::None) && c.rate_hz.is_some() {
+        if choice.is_none() && c.rate_hz.is_some() {
             return Err(self.err(
                 "controller.rate_hz",
                 "an open-loop scenario has no controller to run at a rate",
@@ -325,58 +321,45 @@ impl Validator<'_> {
     }
 
     /// The mission, paired with the controller: open-loop segments for no controller, a
-    /// reference for the others (waypoints for the 1D and 2D controllers).
+    /// reference for the others (waypoints for the 1D and 2D models).
     fn plan(
         &self,
         m: &MissionT,
         kind: ModelKind,
-        c: ControllerChoice,
+        c: Option<Arc<dyn FlightController>>,
         model3d: Model3d,
     ) -> Result<Plan, ScenarioError> {
-        let refs = [
-            ("mission.waypoints", m.waypoints.is_some()),
-            ("mission.circle", m.circle.is_some()),
-            ("mission.figure_eight", m.figure_eight.is_some()),
-        ];
-        let (gains, anti_windup) = match c {
-            ControllerChoice::None => {
-                if let Some((key, _)) = refs.iter().find(|r| r.1) {
-                    return Err(self.err(
-                        key,
-                        "needs a controller (controller.kind); open-loop flights use mission.segments",
-                    ));
-                }
-                let model = match kind {
-                    ModelKind::Quad1d => ModelChoice::Quad1d,
-                    ModelKind::Quad2d => ModelChoice::Quad2d,
-                    ModelKind::Quad3d => ModelChoice::Quad3d(model3d),
-                };
-                let (schedule, ratios) = self.segments(m)?;
-                return Ok(Plan::OpenLoop {
-                    model,
-                    schedule,
-                    ratios,
-                });
+        let Some(controller) = c else {
+            let refs = [
+                ("mission.waypoints", m.waypoints.is_some()),
+                ("mission.circle", m.circle.is_some()),
+                ("mission.figure_eight", m.figure_eight.is_some()),
+            ];
+            if let Some((key, _)) = refs.iter().find(|r| r.1) {
+                return Err(self.err(
+                    key,
+                    "needs a controller (controller.kind); open-loop flights use mission.segments",
+                ));
             }
-            ControllerChoice::Altitude { gains, anti_windup } => (gains, anti_windup),
-            ControllerChoice::Planar(gains) => {
-                let waypoints = self.waypoints(m)?;
-                return Ok(Plan::Planar { gains, waypoints });
-            }
-            ControllerChoice::Geometric(gains) => {
-                let reference = self.reference(m)?;
-                return Ok(Plan::Geometric {
-                    model: model3d,
-                    gains,
-                    reference,
-                });
-            }
+            let model = match kind {
+                ModelKind::Quad1d => ModelChoice::Quad1d,
+                ModelKind::Quad2d => ModelChoice::Quad2d,
+                ModelKind::Quad3d => ModelChoice::Quad3d(model3d),
+            };
+            let (schedule, ratios) = self.segments(m)?;
+            return Ok(Plan::OpenLoop {
+                model,
+                schedule,
+                ratios,
+            });
         };
-        let waypoints = self.waypoints(m)?;
-        Ok(Plan::Altitude {
-            gains,
-            anti_windup,
-            waypoints,
+        let reference = match controller.model() {
+            ModelChoice::Quad3d(_) => self.reference(m)?,
+            ModelChoice::Quad1d | ModelChoice::Quad2d => Reference::Waypoints(self.waypoints(m)?),
+        };
+        Ok(Plan::ClosedLoop {
+            controller,
+            reference,
         })
     }
 

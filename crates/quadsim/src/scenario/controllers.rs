@@ -1,0 +1,124 @@
+//! The closed-loop controllers a scenario file can name, each as one [`FlightController`]: its
+//! key, the model it flies, and how a scenario with it flies. Adding a controller to scenario
+//! files is one of these blocks, one table in `file.rs` and one arm in `validate.rs`
+//! (`docs/ARCHITECTURE.md`).
+
+use std::fmt;
+
+use super::{Model3d, ModelChoice, Scenario};
+use crate::control::{AltitudeGains, AltitudePid, Geometric, GeometricGains, Planar, PlanarGains};
+use crate::model::{Quad1d, Quad2d};
+use crate::reference::Reference;
+use crate::sim::batch::Flight3d;
+use crate::sim::{fly, SimError};
+use crate::trajectory::Trajectory;
+
+/// A closed-loop controller of scenario files, with its gains.
+pub trait FlightController: fmt::Debug + Send + Sync {
+    /// Its `controller.kind` in scenario files ("geometric").
+    fn key(&self) -> &'static str;
+    /// What it is, for people ("geometric SE(3) controller").
+    fn label(&self) -> &'static str;
+    /// The model it flies.
+    fn model(&self) -> ModelChoice;
+    /// Flies scenario `s`, tracking `reference`.
+    fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError>;
+    /// The flight as the SIMD batch flies it (`sim::batch`), for the controllers it has.
+    fn flight_3d(&self, _s: &Scenario, _reference: &Reference) -> Option<Flight3d> {
+        None
+    }
+}
+
+/// The 1D altitude PID.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AltitudeSpec {
+    /// Gains.
+    pub gains: AltitudeGains,
+    /// Conditional integration on saturation.
+    pub anti_windup: bool,
+}
+
+impl FlightController for AltitudeSpec {
+    fn key(&self) -> &'static str {
+        "altitude"
+    }
+    fn label(&self) -> &'static str {
+        "altitude PID"
+    }
+    fn model(&self) -> ModelChoice {
+        ModelChoice::Quad1d
+    }
+    fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
+        let (v, g) = (&s.vehicle, s.g);
+        let pid = AltitudePid::new(v, g, self.gains, self.anti_windup);
+        fly(
+            &s.flight(Quad1d::new(v, g), pid, reference.clone()),
+            &s.method,
+        )
+    }
+}
+
+/// The 2D planar cascade.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanarSpec {
+    /// Gains.
+    pub gains: PlanarGains,
+}
+
+impl FlightController for PlanarSpec {
+    fn key(&self) -> &'static str {
+        "planar"
+    }
+    fn label(&self) -> &'static str {
+        "planar cascade"
+    }
+    fn model(&self) -> ModelChoice {
+        ModelChoice::Quad2d
+    }
+    fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
+        let (v, g) = (&s.vehicle, s.g);
+        let c = Planar::new(v, g, self.gains);
+        fly(
+            &s.flight(Quad2d::new(v, g), c, reference.clone()),
+            &s.method,
+        )
+    }
+}
+
+/// The 3D geometric SE(3) controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometricSpec {
+    /// The 3D model's options.
+    pub model: Model3d,
+    /// Gains.
+    pub gains: GeometricGains,
+}
+
+impl FlightController for GeometricSpec {
+    fn key(&self) -> &'static str {
+        "geometric"
+    }
+    fn label(&self) -> &'static str {
+        "geometric SE(3) controller"
+    }
+    fn model(&self) -> ModelChoice {
+        ModelChoice::Quad3d(self.model)
+    }
+    fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
+        fly(&self.flight(s, reference), &s.method)
+    }
+    fn flight_3d(&self, s: &Scenario, reference: &Reference) -> Option<Flight3d> {
+        Some(self.flight(s, reference))
+    }
+}
+
+impl GeometricSpec {
+    fn flight(&self, s: &Scenario, reference: &Reference) -> Flight3d {
+        let (v, g) = (&s.vehicle, s.g);
+        s.flight(
+            self.model.build(v, g),
+            Geometric::new(v, g, self.model.layout, self.gains),
+            reference.clone(),
+        )
+    }
+}
