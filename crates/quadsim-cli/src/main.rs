@@ -242,7 +242,7 @@ fn describe(s: &Scenario) -> String {
 fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
     let s = quadsim::scenario::load(&file)?;
     let out = out.unwrap_or_else(|| PathBuf::from("quadsim-out").join(&s.name));
-    let report = quadsim::report::scenario::run_scenario(&s, &out)?;
+    let report = quadsim::scenario::run::run_scenario(&s, &out)?;
     println!("quadsim run: {}", describe(&s));
     println!("wrote {} files:", report.files.len());
     for f in &report.files {

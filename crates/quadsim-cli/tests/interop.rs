@@ -1,4 +1,4 @@
-//! Interop: the MAT-files `quadsim lab` writes, read by the tools lab.md names.
+//! Interop: the MAT-files `quadsim lab` writes, read by the tools docs/spec/lab.md names.
 //!
 //! - SciPy: `tests/interop_check.py` loads every run's `.mat` with `scipy.io.loadmat` defaults
 //!   and compares it with the run's CSV (shapes, float64, bitwise values, the `info` struct).

@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""Checks the seed lab's MAT-files against SciPy and against their CSV twins.
+"""Checks the lab's MAT-files against SciPy and against their CSV twins.
 
 Usage: python3 interop_check.py DIR [--mass-kg 0.03]
 
-DIR is the output of `quadsim lab --out DIR`. For every run lab.md names, the `.mat` is read
+DIR is the output of `quadsim lab --out DIR`. For every run docs/spec/lab.md names, the `.mat` is read
 with `scipy.io.loadmat(path)` and DEFAULT arguments (what a student would type), and checked:
 
-- `t` and `x` are numpy float64 arrays of exactly the shapes of shared/spec/lab.md
+- `t` and `x` are numpy float64 arrays of exactly the shapes of docs/spec/lab.md
   ("Data files"): forward Euler `t` 1x(N+1), `x` states x(N+1); ode45 `t` rows x 1,
   `x` rows x states, with N+1 / rows = the CSV's data rows and states = its columns - 1;
 - their values are bitwise the CSV's values (the CSV is written in shortest round-trip form,
@@ -59,7 +59,7 @@ class Mismatch(Exception):
 
 
 def expected_stems():
-    """(exercise, mode, method, stem) for every run lab.md names."""
+    """(exercise, mode, method, stem) for every run docs/spec/lab.md names."""
     for exercise, mode, prefix in RUNS:
         for method in METHODS:
             yield exercise, mode, method, f"{prefix}_{method}"

@@ -2,7 +2,7 @@
 //! is one of these variants, with the values a user needs to find the cause; no solver panics.
 //!
 //! `Display` and `std::error::Error` are written by hand because this crate depends on `std`
-//! only (DESIGN.md); the messages are single lines meant to be shown to users as they are.
+//! only (docs/ARCHITECTURE.md); the messages are single lines meant to be shown to users as they are.
 
 use std::fmt;
 

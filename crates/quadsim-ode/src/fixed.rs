@@ -1,6 +1,6 @@
 //! Fixed-step solvers: forward Euler and classical RK4, with a fixed number of steps.
 //!
-//! The grid is the seed lab's: `delta = (tf − t0)/steps`, `t(k+1) = t(k) + delta`, giving
+//! The grid is the lab's: `delta = (tf − t0)/steps`, `t(k+1) = t(k) + delta`, giving
 //! `steps + 1` output rows. One deliberate difference from a MATLAB loop: the last output time is
 //! set to `tf` exactly instead of the accumulated sum (which can miss `tf` by a few ulps). No
 //! state depends on that last time, so every state value is the one MATLAB computes.
@@ -57,7 +57,7 @@ fn check(t: f64, d: &[f64]) -> Result<(), OdeError> {
 }
 
 /// Forward Euler with `steps` equal steps from `t0` to `tf` (either direction):
-/// `x(k+1) = x(k) + delta·f(t(k), x(k))`, exactly as the seed lab writes it.
+/// `x(k+1) = x(k) + delta·f(t(k), x(k))`, exactly as the lab handout writes it.
 ///
 /// Returns `steps + 1` rows; `stats().function_evaluations == steps`. The solution keeps no
 /// dense output.
@@ -123,7 +123,7 @@ where
 
 /// One classical RK4 step of size `h` from `(t, y)`, in place, without allocating: `work` holds
 /// the stages and must have at least `5·y.len()` values. For callers that drive their own loop
-/// (a controller held between ticks); [`rk4`] is this step on the seed's grid.
+/// (a controller held between ticks); [`rk4`] is this step on the lab's grid.
 pub fn rk4_step<S: OdeSystem + ?Sized>(
     sys: &S,
     t: f64,
@@ -196,7 +196,7 @@ pub fn euler_step<S: OdeSystem + ?Sized>(
 }
 
 /// The whole-interval solvers: validates, then drives a [`FixedStepper`] from `(t0, y0)` over
-/// the seed's grid and records every row (`steps + 1` of them).
+/// the lab's grid and records every row (`steps + 1` of them).
 fn run<S, P>(
     sys: &S,
     method: FixedMethod,
@@ -350,7 +350,7 @@ impl<S: OdeSystem + ?Sized, P: FnMut(f64, &mut [f64])> Stepper for FixedStepper<
         if self.taken == self.steps {
             return Ok(false);
         }
-        // The seed loop's body: step from t(k), t(k+1) = t(k) + delta, the last time tf
+        // The lab loop's body: step from t(k), t(k+1) = t(k) + delta, the last time tf
         // exactly, then the projection at t(k+1).
         match self.method {
             FixedMethod::Euler => euler_step(self.sys, self.t_grid, self.delta, self.y, self.work)?,

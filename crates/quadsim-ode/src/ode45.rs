@@ -1,5 +1,5 @@
 //! `ode45`: the Dormand–Prince 5(4) pair with MATLAB's step-size control, exactly as
-//! `shared/spec/ode45.md` states it, so that a run here takes the same accepted and rejected
+//! `docs/spec/ode45.md` states it, so that a run here takes the same accepted and rejected
 //! steps, the same number of derivative evaluations and gives the same output rows as MATLAB.
 //!
 //! Two layers:

@@ -1,4 +1,4 @@
-//! The public contract of DESIGN.md, compiled from an outside crate exactly as written there:
+//! The public contract of docs/ARCHITECTURE.md, compiled from an outside crate exactly as written there:
 //! if a name or signature changes, this file stops compiling.
 
 use quadsim_ode::{euler, ode45, rk4, Event, Ode45Options, OdeError, OdeSystem, Solution, Stats};
@@ -12,7 +12,7 @@ impl OdeSystem for Falling {
     }
 }
 
-// The solvers' signatures, exactly as DESIGN.md writes them (with S = Falling).
+// The solvers' signatures, exactly as docs/ARCHITECTURE.md writes them (with S = Falling).
 type FixedStep = fn(&Falling, f64, f64, &[f64], usize) -> Result<Solution, OdeError>;
 type Adaptive = fn(&Falling, &[f64], &[f64], &Ode45Options) -> Result<Solution, OdeError>;
 

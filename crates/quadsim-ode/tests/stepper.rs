@@ -2,7 +2,7 @@
 //! bitwise; one loop over `&mut dyn Stepper` drives every method; RK4 keeps its order through
 //! the stepper; bad arguments are errors.
 //!
-//! Expectations come from outside the code under test: the seed lab's Euler loop written out
+//! Expectations come from outside the code under test: the lab's Euler loop written out
 //! here, the classical RK4 formulas in textbook form, the closed forms of y' = −y
 //! (Euler: (1 − h)^N, RK4: (1 − h + h²/2 − h³/6 + h⁴/24)^N) and y' = −2ty² (y = 1/(1 + t²)),
 //! and the grid definition (t(k+1) = t(k) + delta, the last time tf).
@@ -66,8 +66,8 @@ fn grid(t0: f64, tf: f64, n: usize) -> Vec<f64> {
     out
 }
 
-/// The seed lab's forward Euler loop, `x(k+1) = x(k) + delta·f(t(k), x(k))`, written out here.
-fn seed_euler(t0: f64, tf: f64, y0: &[f64], n: usize) -> Vec<Vec<f64>> {
+/// The lab's forward Euler loop, `x(k+1) = x(k) + delta·f(t(k), x(k))`, written out here.
+fn lab_euler(t0: f64, tf: f64, y0: &[f64], n: usize) -> Vec<Vec<f64>> {
     let delta = (tf - t0) / n as f64;
     let mut t = t0;
     let mut x = y0.to_vec();
@@ -165,7 +165,7 @@ fn stepping_reproduces_euler_and_rk4_bitwise() {
 
                 // The states, against the formulas written out independently.
                 let reference = match method {
-                    FixedMethod::Euler => seed_euler(t0, tf, &Y0, n),
+                    FixedMethod::Euler => lab_euler(t0, tf, &Y0, n),
                     FixedMethod::Rk4 => textbook_rk4(t0, tf, &Y0, n),
                 };
                 for (k, (row, r)) in got.iter().zip(&reference).enumerate() {

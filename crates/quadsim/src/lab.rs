@@ -23,7 +23,7 @@ use crate::report::{render_data, write_all, Artifact, OutputError, RunInfo};
 use crate::sim::{fly, Flight, Method, SimError};
 use crate::trajectory::Trajectory;
 
-/// What the lab runs with. `Default` is lab.md's defaults.
+/// What the lab runs with. `Default` is the defaults of docs/spec/lab.md.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LabConfig {
     /// Output folder (created if missing).
@@ -108,7 +108,7 @@ pub struct LabRun {
 }
 
 impl LabRun {
-    /// The data-file stem lab.md names: `exercise1_ascend_euler`, `exercise3_ode45`, ...
+    /// The data-file stem docs/spec/lab.md names: `exercise1_ascend_euler`, `exercise3_ode45`, ...
     pub fn stem(&self) -> String {
         if self.mode == CLOSED_LOOP {
             format!("exercise3_closed_loop_{}", self.traj.method_key)

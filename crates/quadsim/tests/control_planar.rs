@@ -93,7 +93,7 @@ fn small_lateral_step_matches_the_linearised_cascade() {
         "{os} {ts} vs {os_lin} {ts_lin}"
     );
     println!("planar, lateral {step} m step: overshoot {:.2} % (linear {:.2} %), settling {ts:.3} s (linear {ts_lin:.3} s)", 100.0 * os, 100.0 * os_lin);
-    // Moving toward +y means rolling negative (the seed's sign convention).
+    // Moving toward +y means rolling negative (the lab handout's sign convention).
     assert!(tr.column(2).iter().copied().fold(f64::MAX, f64::min) < -1e-3);
 }
 

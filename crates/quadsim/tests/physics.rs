@@ -141,7 +141,7 @@ fn constant_tilt_in_2d_matches_its_closed_form() {
             );
         }
     }
-    // The vehicle drifts toward −y for a positive roll (the seed's sign convention).
+    // The vehicle drifts toward −y for a positive roll (the lab handout's sign convention).
     assert!(tr.last().unwrap().1[0] < 0.0);
     // Euler: the same closed form as 1D, per axis.
     let tr = simulate(&f, &Method::Euler { dt: 0.01 }).unwrap();

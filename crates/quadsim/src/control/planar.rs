@@ -7,7 +7,7 @@
 //! vertical component is right while the roll settles). Inner loop: the moment
 //! M = Ixx·(kR·(φ_d − φ) − kω·ωφ). The two sides' thrusts follow from T and M = L·(F₊ − F₋),
 //! each clamped to [0, kF·ω_max²] per motor. Near hover the lateral loop is the same linear
-//! cascade as the 3D controller's (with the roll sign of the seed's convention).
+//! cascade as the 3D controller's (with the roll sign of the lab handout's convention).
 
 use super::{Controller, FlatOutput, Observation};
 use crate::model::{Column, Thrusts, Vehicle};

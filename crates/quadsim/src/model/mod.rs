@@ -123,6 +123,28 @@ impl Contact {
     }
 }
 
+/// Which of the built-in models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// The 1D vertical model.
+    Quad1d,
+    /// The 2D planar model.
+    Quad2d,
+    /// The 3D rigid body.
+    Quad3d,
+}
+
+impl ModelKind {
+    /// "1D", "2D" or "3D".
+    pub fn label(&self) -> &'static str {
+        match self {
+            ModelKind::Quad1d => "1D",
+            ModelKind::Quad2d => "2D",
+            ModelKind::Quad3d => "3D",
+        }
+    }
+}
+
 /// Whether a ground plane z = 0 stops the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Ground {

@@ -202,7 +202,7 @@ mod tests {
 
     #[test]
     fn crazyflie_hover_speed() {
-        // ω = sqrt(m g / (4 kF)) = sqrt(0.03·9.81/(4·2.3e-8)) = 1788.5 rad/s (lab.md).
+        // ω = sqrt(m g / (4 kF)) = sqrt(0.03·9.81/(4·2.3e-8)) = 1788.5 rad/s (docs/spec/lab.md).
         let v = Vehicle::crazyflie();
         let w = v.hover_speed(9.81);
         let expect = (0.03f64 * 9.81 / (4.0 * 2.3e-8)).sqrt();

@@ -3,8 +3,7 @@
 
 use super::figure::{Figure, Panel, Path3d, Series, Style};
 use crate::model::quad3d::{self, Quad3d};
-use crate::model::Column;
-use crate::scenario::ModelKind;
+use crate::model::{Column, ModelKind};
 use crate::trajectory::Trajectory;
 
 /// One panel with a curve per listed component.

@@ -18,7 +18,6 @@ pub mod layouts;
 pub mod mat;
 #[cfg(feature = "figures")]
 mod render;
-pub mod scenario;
 
 use std::fs;
 use std::io::Write;

@@ -11,12 +11,14 @@
 
 pub mod controllers;
 mod file;
+pub mod run;
 mod validate;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+pub use crate::model::ModelKind;
 pub use controllers::FlightController;
 
 use crate::control::{OpenLoop, Timing};
@@ -59,28 +61,6 @@ impl fmt::Display for ScenarioError {
 }
 
 impl std::error::Error for ScenarioError {}
-
-/// Which model a scenario flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ModelKind {
-    /// The 1D vertical model.
-    Quad1d,
-    /// The 2D planar model.
-    Quad2d,
-    /// The 3D rigid body.
-    Quad3d,
-}
-
-impl ModelKind {
-    /// "1D", "2D" or "3D".
-    pub fn label(&self) -> &'static str {
-        match self {
-            ModelKind::Quad1d => "1D",
-            ModelKind::Quad2d => "2D",
-            ModelKind::Quad3d => "3D",
-        }
-    }
-}
 
 /// The 3D model's options.
 #[derive(Debug, Clone, Copy, PartialEq)]

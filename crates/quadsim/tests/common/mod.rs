@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests: the lab's file names (from lab.md) and a
+//! Helpers shared by the integration tests: the lab's file names (from docs/spec/lab.md) and a
 //! self-removing temporary folder.
 
 #![allow(dead_code)] // each test binary uses a part
@@ -12,7 +12,7 @@ use nalgebra::{Matrix4, Vector4};
 /// Standard gravity, as quadsim uses it.
 const G: f64 = 9.81;
 
-/// The figure stems lab.md names (`.png` and `.svg` each).
+/// The figure stems docs/spec/lab.md names (`.png` and `.svg` each).
 pub const FIGURES: [&str; 8] = [
     "exercise1_position",
     "exercise1_velocity",
@@ -24,7 +24,7 @@ pub const FIGURES: [&str; 8] = [
     "exercise3_closed_loop_velocity",
 ];
 
-/// Every run lab.md names (file stems; `.mat` and `.csv` each).
+/// Every run docs/spec/lab.md names (file stems; `.mat` and `.csv` each).
 pub const RUNS: [&str; 12] = [
     "exercise1_ascend_euler",
     "exercise1_ascend_ode45",

@@ -8,13 +8,13 @@
 
 use std::path::{Path, PathBuf};
 
-use super::csv::Csv;
-use super::figure::{render_all, Figure};
-use super::layouts::{self, Titles};
-use super::mat::{Layout, MatValue, TrajectoryMat};
-use super::{render_data, write_all, Artifact, OutputError, RunInfo};
+use super::Scenario;
 use crate::model::Column;
-use crate::scenario::Scenario;
+use crate::report::csv::Csv;
+use crate::report::figure::{render_all, Figure};
+use crate::report::layouts::{self, Titles};
+use crate::report::mat::{Layout, MatValue, TrajectoryMat};
+use crate::report::{render_data, write_all, Artifact, OutputError, RunInfo};
 use crate::sim::SimError;
 use crate::trajectory::Trajectory;
 
