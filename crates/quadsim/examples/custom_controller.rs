@@ -14,12 +14,13 @@ use std::path::Path;
 
 use quadsim::control::{Controller, Observation, Timing};
 use quadsim::model::quad3d::{self, Quad3d};
-use quadsim::model::{Column, Ground, Layout, Mixer, Vehicle, G};
+use quadsim::model::{Column, Ground, Layout, Mixer, ModelKind, Vehicle, G};
 use quadsim::reference::{Reference, Waypoint};
+use quadsim::report::figure::Format;
 use quadsim::report::layouts::{self, Titles};
-use quadsim::report::mat::{Layout as MatLayout, MatValue, TrajectoryMat};
-use quadsim::report::{csv::Csv, figure, render_data, write_all, RunInfo};
-use quadsim::scenario::ModelKind;
+use quadsim::report::mat::MatValue;
+use quadsim::report::{run_files, write_all, RunInfo};
+
 use quadsim::sim::{fly, Flight, Method};
 use quadsim::trajectory::Trajectory;
 
@@ -66,7 +67,7 @@ impl Controller for CascadedPd {
     }
 
     fn command(&self, obs: &Observation<'_>, _rate: &mut [f64]) -> [f64; 4] {
-        let (x, r) = (obs.x, obs.target);
+        let (x, r) = (obs.x, &obs.target);
         let a: [f64; 3] = std::array::from_fn(|i| {
             r.acc[i] + self.kp[i] * (r.pos[i] - x[i]) + self.kd[i] * (r.vel[i] - x[3 + i])
         });
@@ -109,21 +110,14 @@ pub fn run(out: &Path) -> Result<Trajectory, Box<dyn std::error::Error>> {
         name: "custom_controller",
         vehicle: &v.name,
     };
-    let mut files = figure::render_all(
-        &layouts::scenario(titles, ModelKind::Quad3d, &traj),
-        &[figure::Format::Png],
-    )?;
     let params = MatValue::Struct(vec![("controller".into(), MatValue::text("cascaded PD"))]);
     let info = RunInfo {
         stem: "custom_controller",
         description: "quadsim example: a custom controller",
         params: &params,
     };
-    let mat = TrajectoryMat {
-        layout: MatLayout::TimeDown,
-        params_name: "params",
-    };
-    render_data(&info, &traj, &[&mat, &Csv], &mut files)?;
+    let figures = layouts::scenario(titles, ModelKind::Quad3d, &traj);
+    let files = run_files(&info, &traj, &figures, &[Format::Png])?;
     for f in write_all(out, &files)? {
         println!("wrote {}", f.display());
     }

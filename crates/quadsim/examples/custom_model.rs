@@ -14,29 +14,20 @@ use std::path::Path;
 use quadsim::control::{OpenLoop, Timing};
 use quadsim::model::{Column, Contact, Dynamics, Ground, G};
 use quadsim::reference::Reference;
+use quadsim::report::figure::Format;
 use quadsim::report::layouts::{self, Titles};
-use quadsim::report::mat::{Layout, MatValue, TrajectoryMat};
-use quadsim::report::{csv::Csv, figure, render_data, write_all, RunInfo};
+use quadsim::report::mat::MatValue;
+use quadsim::report::{run_files, write_all, RunInfo};
 use quadsim::sim::{fly, Flight, Method};
 use quadsim::trajectory::Trajectory;
 
-macro_rules! col {
-    ($n:expr, $l:expr, $u:expr) => {
-        Column {
-            name: $n,
-            label: $l,
-            unit: $u,
-        }
-    };
-}
-
 const STATE: [Column; 6] = [
-    col!("x", "Position x", "m"),
-    col!("y", "Position y", "m"),
-    col!("z", "Height z", "m"),
-    col!("vx", "Velocity vx", "m/s"),
-    col!("vy", "Velocity vy", "m/s"),
-    col!("vz", "Velocity vz", "m/s"),
+    Column::new("x", "Position x", "m"),
+    Column::new("y", "Position y", "m"),
+    Column::new("z", "Height z", "m"),
+    Column::new("vx", "Velocity vx", "m/s"),
+    Column::new("vy", "Velocity vy", "m/s"),
+    Column::new("vz", "Velocity vz", "m/s"),
 ];
 
 /// A point mass with quadratic drag.
@@ -107,7 +98,6 @@ pub fn run(
         name: "custom_model",
         vehicle: "point mass",
     };
-    let mut files = figure::render_all(&layouts::generic(titles, &traj), &[figure::Format::Png])?;
     let params = MatValue::Struct(vec![
         ("mass_kg".into(), MatValue::scalar(0.5)),
         ("drag_N_per_m2_s2".into(), MatValue::scalar(0.01)),
@@ -117,11 +107,8 @@ pub fn run(
         description: "quadsim example: a custom model",
         params: &params,
     };
-    let mat = TrajectoryMat {
-        layout: Layout::TimeDown,
-        params_name: "params",
-    };
-    render_data(&info, &traj, &[&mat, &Csv], &mut files)?;
+    let figures = layouts::generic(titles, &traj);
+    let files = run_files(&info, &traj, &figures, &[Format::Png])?;
     for f in write_all(out, &files)? {
         println!("wrote {}", f.display());
     }

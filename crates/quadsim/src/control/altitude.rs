@@ -156,13 +156,13 @@ impl Controller for AltitudePid {
 
     #[inline]
     fn command(&self, obs: &Observation<'_>, rate: &mut [f64]) -> Thrusts {
-        let c = self.command(obs.x[0], obs.x[1], &reference(obs.target), obs.state[0]);
+        let c = self.command(obs.x[0], obs.x[1], &reference(&obs.target), obs.state[0]);
         rate[0] = c.integral_rate;
         Thrusts::equal(c.thrust)
     }
 
     fn record(&self, obs: &Observation<'_>, _input: &Thrusts, out: &mut Vec<f64>) {
-        let c = self.command(obs.x[0], obs.x[1], &reference(obs.target), obs.state[0]);
+        let c = self.command(obs.x[0], obs.x[1], &reference(&obs.target), obs.state[0]);
         out.push(c.thrust);
         // ω = sqrt(F/kF) per motor, as `Vehicle::motor_speed`.
         out.push(((c.thrust / 4.0).max(0.0) / self.k_f).sqrt());

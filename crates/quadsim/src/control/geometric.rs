@@ -110,7 +110,7 @@ impl Controller for Geometric {
 
     #[inline]
     fn command(&self, obs: &Observation<'_>, _rate: &mut [f64]) -> [f64; 4] {
-        command(&self.se3, obs.x, &Target::from(obs.target)).omega
+        command(&self.se3, obs.x, &Target::from(&obs.target)).omega
     }
 
     fn record(&self, _obs: &Observation<'_>, omega: &[f64; 4], out: &mut Vec<f64>) {

@@ -54,7 +54,7 @@ pub struct Observation<'a> {
     /// The controller's own states ([`Controller::states`] of them; integrals, say).
     pub state: &'a [f64],
     /// What to track now.
-    pub target: &'a FlatOutput,
+    pub target: FlatOutput,
 }
 
 /// A feedback law: the plant's input from an [`Observation`].

@@ -129,7 +129,7 @@ impl Controller for Planar {
 
     #[inline]
     fn command(&self, obs: &Observation<'_>, _rate: &mut [f64]) -> Thrusts {
-        let t = obs.target;
+        let t = &obs.target;
         self.command(
             obs.x,
             &PlanarRef {

@@ -37,6 +37,11 @@ pub struct Column {
 }
 
 impl Column {
+    /// The column `name` ("z"), described as `label` ("Height z"), in `unit` ("m").
+    pub const fn new(name: &'static str, label: &'static str, unit: &'static str) -> Column {
+        Column { name, label, unit }
+    }
+
     /// `"label [unit]"`, for axis titles.
     pub fn axis_label(&self) -> String {
         format!("{} [{}]", self.label, self.unit)

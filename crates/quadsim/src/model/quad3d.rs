@@ -35,16 +35,6 @@ use crate::lanes::Real;
 
 use super::{Column, Contact, Dynamics, Thrusts, Vehicle};
 
-macro_rules! col {
-    ($n:expr, $l:expr, $u:expr) => {
-        Column {
-            name: $n,
-            label: $l,
-            unit: $u,
-        }
-    };
-}
-
 /// Position x, y, z [m] in the state.
 pub const POS: Range<usize> = 0..3;
 /// Velocity vx, vy, vz [m/s] (world frame) in the state.
@@ -63,31 +53,31 @@ pub const FULL_DIM: usize = RIGID_DIM + 4;
 /// The state components, in order: the 13 of the rigid body, then the motor speeds (present
 /// with motor dynamics on).
 pub const COLUMNS: [Column; FULL_DIM] = [
-    col!("x", "Position x", "m"),
-    col!("y", "Position y", "m"),
-    col!("z", "Height z", "m"),
-    col!("vx", "Velocity vx", "m/s"),
-    col!("vy", "Velocity vy", "m/s"),
-    col!("vz", "Velocity vz", "m/s"),
-    col!("qw", "Quaternion qw", "1"),
-    col!("qx", "Quaternion qx", "1"),
-    col!("qy", "Quaternion qy", "1"),
-    col!("qz", "Quaternion qz", "1"),
-    col!("p", "Roll rate p", "rad/s"),
-    col!("q", "Pitch rate q", "rad/s"),
-    col!("r", "Yaw rate r", "rad/s"),
-    col!("w1", "Motor speed ω1", "rad/s"),
-    col!("w2", "Motor speed ω2", "rad/s"),
-    col!("w3", "Motor speed ω3", "rad/s"),
-    col!("w4", "Motor speed ω4", "rad/s"),
+    Column::new("x", "Position x", "m"),
+    Column::new("y", "Position y", "m"),
+    Column::new("z", "Height z", "m"),
+    Column::new("vx", "Velocity vx", "m/s"),
+    Column::new("vy", "Velocity vy", "m/s"),
+    Column::new("vz", "Velocity vz", "m/s"),
+    Column::new("qw", "Quaternion qw", "1"),
+    Column::new("qx", "Quaternion qx", "1"),
+    Column::new("qy", "Quaternion qy", "1"),
+    Column::new("qz", "Quaternion qz", "1"),
+    Column::new("p", "Roll rate p", "rad/s"),
+    Column::new("q", "Pitch rate q", "rad/s"),
+    Column::new("r", "Yaw rate r", "rad/s"),
+    Column::new("w1", "Motor speed ω1", "rad/s"),
+    Column::new("w2", "Motor speed ω2", "rad/s"),
+    Column::new("w3", "Motor speed ω3", "rad/s"),
+    Column::new("w4", "Motor speed ω4", "rad/s"),
 ];
 
 /// The model's input: commanded motor speeds, as a flight records them.
 pub const INPUTS: [Column; 4] = [
-    col!("w1_cmd", "Commanded motor speed ω1", "rad/s"),
-    col!("w2_cmd", "Commanded motor speed ω2", "rad/s"),
-    col!("w3_cmd", "Commanded motor speed ω3", "rad/s"),
-    col!("w4_cmd", "Commanded motor speed ω4", "rad/s"),
+    Column::new("w1_cmd", "Commanded motor speed ω1", "rad/s"),
+    Column::new("w2_cmd", "Commanded motor speed ω2", "rad/s"),
+    Column::new("w3_cmd", "Commanded motor speed ω3", "rad/s"),
+    Column::new("w4_cmd", "Commanded motor speed ω4", "rad/s"),
 ];
 
 /// Where the ground acts on the 3D state: z, vz; a landing stops the velocities and body rates;

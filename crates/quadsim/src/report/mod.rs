@@ -69,6 +69,23 @@ pub fn render_data(
     Ok(())
 }
 
+/// The files of one run: its figures in `formats`, then `STEM.mat` (time down the rows, the
+/// run's parameters as the struct `params`) and `STEM.csv`.
+pub fn run_files(
+    run: &RunInfo<'_>,
+    traj: &Trajectory,
+    figures: &[(String, figure::Figure)],
+    formats: &[figure::Format],
+) -> Result<Vec<Artifact>, OutputError> {
+    let mut files = figure::render_all(figures, formats)?;
+    let mat = mat::TrajectoryMat {
+        layout: mat::Layout::TimeDown,
+        params_name: "params",
+    };
+    render_data(run, traj, &[&mat, &csv::Csv], &mut files)?;
+    Ok(files)
+}
+
 /// Creates `dir` and writes every artifact into it, each atomically, in order; returns the
 /// paths written.
 pub fn write_all(dir: &Path, files: &[Artifact]) -> Result<Vec<PathBuf>, OutputError> {

@@ -10,11 +10,10 @@ use std::path::{Path, PathBuf};
 
 use super::Scenario;
 use crate::model::Column;
-use crate::report::csv::Csv;
-use crate::report::figure::{render_all, Figure};
+use crate::report::figure::Figure;
 use crate::report::layouts::{self, Titles};
-use crate::report::mat::{Layout, MatValue, TrajectoryMat};
-use crate::report::{render_data, write_all, Artifact, OutputError, RunInfo};
+use crate::report::mat::MatValue;
+use crate::report::{run_files, write_all, Artifact, OutputError, RunInfo};
 use crate::sim::SimError;
 use crate::trajectory::Trajectory;
 
@@ -60,19 +59,13 @@ pub fn figures(s: &Scenario, traj: &Trajectory) -> Vec<(String, Figure)> {
 /// Every file of a run of `s` with trajectory `traj`, rendered: the figures in the scenario's
 /// formats, then `NAME.mat` and `NAME.csv`.
 pub fn artifacts(s: &Scenario, traj: &Trajectory) -> Result<Vec<Artifact>, OutputError> {
-    let mut files = render_all(&figures(s, traj), &s.formats)?;
     let params = params(s, traj);
     let run = RunInfo {
         stem: &s.name,
         description: &format!("quadsim run {}", s.name),
         params: &params,
     };
-    let mat = TrajectoryMat {
-        layout: Layout::TimeDown,
-        params_name: "params",
-    };
-    render_data(&run, traj, &[&mat, &Csv], &mut files)?;
-    Ok(files)
+    run_files(&run, traj, &figures(s, traj), &s.formats)
 }
 
 /// The `params` struct of a run's MAT-file: the scenario's name, model, method, controller,

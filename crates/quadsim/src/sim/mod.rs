@@ -83,6 +83,26 @@ impl Method {
     }
 }
 
+/// What the controller sees at time `t` in `segment` of state `y` (the plant's `n` components,
+/// then the controller's).
+#[inline(always)]
+fn observe<'a>(
+    reference: &Reference,
+    segment: usize,
+    n: usize,
+    t: f64,
+    y: &'a [f64],
+) -> Observation<'a> {
+    let (x, state) = y.split_at(n);
+    Observation {
+        t,
+        segment,
+        x,
+        state,
+        target: reference.target(segment, t),
+    }
+}
+
 /// Everything that defines a flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flight<D, C> {
@@ -161,18 +181,10 @@ where
         match *timing {
             Timing::Continuous => {
                 let free = |t: f64, y: &[f64], dy: &mut [f64]| {
-                    let (x, xc) = y.split_at(n);
+                    let obs = observe(reference, seg, n, t, y);
                     let (dx, dxc) = dy.split_at_mut(n);
-                    let target = reference.target(seg, t);
-                    let obs = Observation {
-                        t,
-                        segment: seg,
-                        x,
-                        state: xc,
-                        target: &target,
-                    };
                     let u = controller.command(&obs, dxc);
-                    model.deriv(t, x, &u, dx);
+                    model.deriv(t, obs.x, &u, dx);
                 };
                 let sys = |t: f64, y: &[f64], dy: &mut [f64]| {
                     free(t, y, dy);
@@ -193,15 +205,7 @@ where
                 )
                 .map_err(fail)?;
                 join(&mut traj, &pieces, |traj, t, y| {
-                    let (x, xc) = y.split_at(n);
-                    let target = reference.target(seg, t);
-                    let obs = Observation {
-                        t,
-                        segment: seg,
-                        x,
-                        state: xc,
-                        target: &target,
-                    };
+                    let obs = observe(reference, seg, n, t, y);
                     let u = controller.command(&obs, &mut rate);
                     push(traj, &obs, &u);
                 });
@@ -212,15 +216,7 @@ where
                 let dt = (end - start) / ticks as f64;
                 let mut t = start;
                 for k in 0..ticks {
-                    let target = reference.target(seg, t);
-                    let (x, xc) = s.split_at(n);
-                    let obs = Observation {
-                        t,
-                        segment: seg,
-                        x,
-                        state: xc,
-                        target: &target,
-                    };
+                    let obs = observe(reference, seg, n, t, &s);
                     let u = controller.command(&obs, &mut rate);
                     if traj.t.is_empty() || k > 0 {
                         push(&mut traj, &obs, &u);
@@ -277,15 +273,7 @@ where
                     t = t1;
                 }
                 if seg + 1 == nseg {
-                    let target = reference.target(seg, end);
-                    let (x, xc) = s.split_at(n);
-                    let obs = Observation {
-                        t: end,
-                        segment: seg,
-                        x,
-                        state: xc,
-                        target: &target,
-                    };
+                    let obs = observe(reference, seg, n, end, &s);
                     let u = controller.command(&obs, &mut rate);
                     push(&mut traj, &obs, &u);
                 }
