@@ -85,7 +85,14 @@ pub const INPUTS: [Column; 4] = [
 pub const CONTACT: Contact = Contact {
     z: POS.start + 2,
     vz: VEL.start + 2,
-    stop: &[3, 4, 5, 10, 11, 12],
+    stop: &[
+        VEL.start,
+        VEL.start + 1,
+        VEL.start + 2,
+        RATES.start,
+        RATES.start + 1,
+        RATES.start + 2,
+    ],
     held: RIGID_DIM,
 };
 
@@ -386,33 +393,33 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], dx: &mut [T]) {
     let mut fb = [zero, zero, thrust];
     if p.drag_on {
         for j in 0..3 {
-            let vb = r[0][j] * x[3] + r[1][j] * x[4] + r[2][j] * x[5];
+            let v0 = VEL.start;
+            let vb = r[0][j] * x[v0] + r[1][j] * x[v0 + 1] + r[2][j] * x[v0 + 2];
             fb[j] = fb[j] - p.drag[j] * vb;
         }
     }
     let acc: [T; 3] =
         std::array::from_fn(|i| (r[i][0] * fb[0] + r[i][1] * fb[1] + r[i][2] * fb[2]) * p.inv_mass);
     let acc = [acc[0], acc[1], acc[2] - p.g];
-    dx[0] = x[3];
-    dx[1] = x[4];
-    dx[2] = x[5];
-    dx[3] = acc[0];
-    dx[4] = acc[1];
-    dx[5] = acc[2];
+    for i in 0..3 {
+        dx[POS.start + i] = x[VEL.start + i];
+        dx[VEL.start + i] = acc[i];
+    }
     // Quaternion kinematics with norm stabilisation.
-    let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
-    let (wp, wq, wr) = (x[10], x[11], x[12]);
+    let [qw, qx, qy, qz] = quaternion(x);
+    let (q0, w0) = (QUAT.start, RATES.start);
+    let (wp, wq, wr) = (x[w0], x[w0 + 1], x[w0 + 2]);
     let err = qw * qw + qx * qx + qy * qy + qz * qz - 1.0;
-    dx[6] = (-qx * wp - qy * wq - qz * wr) * 0.5 - err * qw;
-    dx[7] = (qw * wp + qy * wr - qz * wq) * 0.5 - err * qx;
-    dx[8] = (qw * wq - qx * wr + qz * wp) * 0.5 - err * qy;
-    dx[9] = (qw * wr + qx * wq - qy * wp) * 0.5 - err * qz;
+    dx[q0] = (-qx * wp - qy * wq - qz * wr) * 0.5 - err * qw;
+    dx[q0 + 1] = (qw * wp + qy * wr - qz * wq) * 0.5 - err * qx;
+    dx[q0 + 2] = (qw * wq - qx * wr + qz * wp) * 0.5 - err * qy;
+    dx[q0 + 3] = (qw * wr + qx * wq - qy * wp) * 0.5 - err * qz;
     // Euler's equations, diagonal inertia.
     let [ixx, iyy, izz] = p.inertia;
     let [jx, jy, jz] = p.inv_inertia;
-    dx[10] = (tx - (izz - iyy) * wq * wr) * jx;
-    dx[11] = (ty - (ixx - izz) * wp * wr) * jy;
-    dx[12] = (tz - (iyy - ixx) * wp * wq) * jz;
+    dx[w0] = (tx - (izz - iyy) * wq * wr) * jx;
+    dx[w0 + 1] = (ty - (ixx - izz) * wp * wr) * jy;
+    dx[w0 + 2] = (tz - (iyy - ixx) * wp * wq) * jz;
     if p.ground {
         // Resting on the ground: the contact holds position, velocity and attitude
         // (`Contact::apply` with `CONTACT`, lane by lane).
