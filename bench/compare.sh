@@ -145,7 +145,7 @@ L.append(
     "- **flight3d**: 10 s of the 3D Crazyflie (17 states: motor lag on, aero off) tracking a circle "
     "(r = 1 m, 4 s per lap) with the SE(3) geometric controller inside the right-hand side, RK45 at rtol 1e-6, "
     "atol 1e-8, the same equations in every tool (final tracking errors agree to 1e-10 m). *quadsim "
-    "simulate_3d* is the library call a user makes (trajectory with the commanded motor speeds at every "
+    "sim::fly* is the library call a user makes (trajectory with the commanded motor speeds at every "
     "output row); *quadsim ode45* integrates the very closure given to ode_solvers (solver level, like "
     "`[t, y] = ode45(...)` and `solve_ivp`).\n"
     "- **flight3d_zoh**: the same flight as RotorPy runs it (`SE3Control` + `Multirotor.step(state, control, "
@@ -176,7 +176,7 @@ for case, tools, base in table:
             continue
         name = label[key[0]]
         if key == ("quadsim", "flight3d"):
-            name = "quadsim simulate_3d"
+            name = "quadsim sim::fly"
         v = r["median_s"] / q["median_s"]
         sp = "–" if key == base else (f"{v:,.0f}×" if v >= 10 else f"{v:.2f}×")
         L.append(f"| {case} | {name} | {t(r['median_s'])} | {r['evals']} | {per_eval(r) * 1e9:,.0f} ns | {e(r['end_error'])} | {sp} |")
@@ -192,7 +192,7 @@ L.append("### Batch throughput\n")
 L.append(
     f"{b['flights']} independent 3 s hover flights (each from its own start up to 0.1 m off the setpoint), "
     "geometric controller at 500 Hz, RK4 at dt = 0.002 s, 17 states: "
-    f"{b['steps']:,} RK4 steps per batch. *One by one*: `simulate_3d` per flight; *SIMD lanes*: "
+    f"{b['steps']:,} RK4 steps per batch. *One by one*: `sim::fly` per flight; *SIMD lanes*: "
     f"`sim::batch::simulate_3d_batch`, {b['lanes']} flights per lane group, 64 flights per rayon task "
     "(bitwise the same flights; the bench checks the end states). Medians of alternating single-thread "
     "(a one-thread rayon pool) and all-core batches.\n"
@@ -206,7 +206,7 @@ L.append(f"| SIMD lanes | {b['threads']} | {t(b['median_s'])} | {b['steps_per_s_
 L.append("")
 
 L.append("### Cost against horizon length (one flight)\n")
-L.append("The flight3d circle flown for 1 … 100 s: ode45 with the controller inside (rtol 1e-6), and RK4 at 2 ms with the controller at 500 Hz (`simulate_3d`, whole trajectory kept).\n")
+L.append("The flight3d circle flown for 1 … 100 s: ode45 with the controller inside (rtol 1e-6), and RK4 at 2 ms with the controller at 500 Hz (`sim::fly`, whole trajectory kept).\n")
 L.append("| horizon | ode45 wall | ode45 evaluations | ode45 per simulated second | RK4 wall | RK4 steps | RK4 per step |")
 L.append("|---|---|---|---|---|---|---|")
 for h in horizon:
@@ -261,7 +261,7 @@ target("3D: ode45 ≥ 300× SciPy solve_ivp (flight3d)", ratio(("scipy", "flight
 target("3D: ode45 ≥ 1000× Octave ode45 (flight3d)", ratio(("octave", "flight3d_ode"), ("quadsim", "flight3d_rhs")), 1000, x)
 target("3D: no slower per evaluation than ode_solvers (flight3d)", eval_ratio(("ode_solvers", "flight3d"), ("quadsim", "flight3d_rhs")), 1.0, pe)
 target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (flown as RotorPy flies it, flight3d_zoh)", ratio(("rotorpy", "flight3d"), ("quadsim", "flight3d_zoh")), 1e4, x)
-target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (quadsim simulate_3d at rtol 1e-6)", ratio(("rotorpy", "flight3d"), ("quadsim", "flight3d")), 1e4, x)
+target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (quadsim sim::fly at rtol 1e-6)", ratio(("rotorpy", "flight3d"), ("quadsim", "flight3d")), 1e4, x)
 target(f"batch ≥ 2·10^7 steps/s on 2 cores ({b['threads']} threads here, SIMD lanes)", b["steps_per_s_all"], 2e7, lambda v: f"{v:.3e} steps/s")
 target("batch parallel efficiency ≥ 90 % (SIMD lanes)", b["parallel_efficiency"], 0.9, lambda v: f"{v * 100:.1f} %")
 L.append("")

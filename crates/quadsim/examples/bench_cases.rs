@@ -16,7 +16,7 @@
 //! - `flight3d`: a 10 s closed-loop flight of the 3D Crazyflie (motor dynamics on, X layout, no
 //!   ground) with the [`Geometric`] controller inside the right-hand side
 //!   ([`Timing::Continuous`]) tracking a circle (centre (0, 0, 1) m, radius 1 m, period 4 s)
-//!   from rest at its start point, ode45 at rtol 1e-6, atol 1e-8, through [`simulate_3d`]
+//!   from rest at its start point, ode45 at rtol 1e-6, atol 1e-8, through [`fly`]
 //!   (trajectory and recorded commands);
 //! - `flight3d_rhs`: the same problem at the solver level, [`ode45`] on the closure given to
 //!   ode_solvers;
@@ -24,7 +24,7 @@
 //!   command held, ode45 restarted at each tick at scipy's default tolerances;
 //! - `batch`: M = 2000 independent 3 s hover flights (each from a slightly different start)
 //!   with the geometric controller at 500 Hz ([`Timing::Periodic`]) and RK4 at dt = 0.002 s,
-//!   one by one ([`simulate_3d`]) and in SIMD lanes (`sim::batch`, instructions set by
+//!   one by one ([`fly`]) and in SIMD lanes (`sim::batch`, instructions set by
 //!   `QS_WIDTH=avx512|avx2|baseline`, default the library's choice), each single-threaded (on
 //!   a one-thread rayon pool) and over all cores with rayon, alternating `--repeat` times;
 //!   reports integration steps per second and the parallel efficiency (all-core rate)/(threads
@@ -56,7 +56,7 @@ use quadsim::model::{Dynamics, Ground, Layout, Quad1d, Quad3d, Thrusts, Vehicle,
 use quadsim::ode::{ode45, AbsTol, Ode45Options};
 use quadsim::reference::{Reference, Waypoint};
 use quadsim::sim::batch::{lanes, simulate_3d_batch_in, Flight3d, Width};
-use quadsim::sim::{fly as simulate_3d, Method};
+use quadsim::sim::{fly, Method};
 
 /// What one case reports.
 struct Report {
@@ -266,7 +266,7 @@ fn fly_circle(
 ) -> Result<Report, String> {
     let flight = circle_flight(10.0, timing);
     let method = Method::Ode45(opts);
-    let (median_s, traj) = timed(repeat, || simulate_3d(&flight, &method));
+    let (median_s, traj) = timed(repeat, || fly(&flight, &method));
     let traj = traj.map_err(|e| format!("{case}: {e}"))?;
     let (t, x) = traj.last().ok_or("empty trajectory")?;
     let track = tracking_error(&flight, t, x);
@@ -306,13 +306,13 @@ fn batch(repeat: usize) -> Result<Report, String> {
     };
     let method = Method::Rk4 { dt: BATCH_DT };
     // Flight i starts up to ±0.1 m away from the setpoint, so the flights differ.
-    let fly = |i: usize| -> Result<usize, String> {
+    let fly_one = |i: usize| -> Result<usize, String> {
         let mut f = base.clone();
         let s = i as f64;
         f.x0[0] = 0.1 * (0.37 * s).sin();
         f.x0[1] = 0.1 * (0.53 * s).cos();
         f.x0[2] = 1.0 + 0.1 * (0.71 * s).sin();
-        simulate_3d(&f, &method)
+        fly(&f, &method)
             .map(|t| t.function_evaluations)
             .map_err(|e| format!("batch: {e}"))
     };
@@ -344,7 +344,7 @@ fn batch(repeat: usize) -> Result<Report, String> {
     let last_z = |i: usize| -> Result<f64, String> {
         let mut f = base.clone();
         f.x0.clone_from(&flights[i].x0);
-        simulate_3d(&f, &method)
+        fly(&f, &method)
             .map_err(|e| format!("batch: {e}"))
             .map(|t| t.last().map_or(f64::NAN, |(_, x)| x[2]))
     };
@@ -356,11 +356,11 @@ fn batch(repeat: usize) -> Result<Report, String> {
         .num_threads(1)
         .build()
         .map_err(|e| format!("batch: {e}"))?;
-    let single = || pool1.install(|| (0..BATCH_M).map(fly).sum::<Result<usize, String>>());
+    let single = || pool1.install(|| (0..BATCH_M).map(fly_one).sum::<Result<usize, String>>());
     let all = || {
         (0..BATCH_M)
             .into_par_iter()
-            .map(fly)
+            .map(fly_one)
             .sum::<Result<usize, String>>()
     };
     let chunked = |c: &[Flight3d]| {
@@ -536,13 +536,13 @@ fn horizon(repeat: usize) -> Result<Vec<String>, String> {
         let reps = ((repeat as f64 * 10.0 / duration).ceil() as usize).max(3);
         let f = circle_flight(duration, Timing::Continuous);
         let m = Method::Ode45(no_dense(1e-6, 1e-8));
-        let (ode45_s, tr) = timed(reps, || simulate_3d(&f, &m));
+        let (ode45_s, tr) = timed(reps, || fly(&f, &m));
         let evals = tr
             .map_err(|e| format!("horizon: {e}"))?
             .function_evaluations;
         let f = circle_flight(duration, Timing::Periodic { rate_hz: 500.0 });
         let m = Method::Rk4 { dt: 0.002 };
-        let (rk4_s, tr) = timed(reps, || simulate_3d(&f, &m));
+        let (rk4_s, tr) = timed(reps, || fly(&f, &m));
         tr.map_err(|e| format!("horizon: {e}"))?;
         out.push(format!(
             "{{\"tool\":\"quadsim\",\"case\":\"horizon\",\"horizon_s\":{duration},\

@@ -108,7 +108,7 @@ impl Controller for Geometric {
         &INPUTS
     }
 
-    #[inline]
+    #[inline(always)]
     fn command(&self, obs: &Observation<'_>, _rate: &mut [f64]) -> [f64; 4] {
         command(&self.se3, obs.x, &Target::from(&obs.target)).omega
     }
@@ -124,7 +124,7 @@ impl Controller for Geometric {
 
 impl From<&FlatOutput> for Target<f64> {
     /// The point with its yaw as cosine and sine.
-    #[inline]
+    #[inline(always)]
     fn from(r: &FlatOutput) -> Target<f64> {
         let (s, c) = r.yaw.sin_cos();
         Target {

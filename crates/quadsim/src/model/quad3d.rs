@@ -274,7 +274,7 @@ impl Dynamics for Quad3d {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn deriv(&self, _t: f64, x: &[f64], omega_cmd: &[f64; 4], dx: &mut [f64]) {
         deriv(&self.plant, x, omega_cmd, dx);
     }

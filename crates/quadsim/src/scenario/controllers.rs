@@ -1,7 +1,7 @@
 //! The closed-loop controllers a scenario file can name, each as one [`FlightController`]: its
 //! key, the model it flies, and how a scenario with it flies. Adding a controller to scenario
-//! files is one of these blocks, one table in `file.rs` and one arm in `validate.rs`
-//! (`docs/ARCHITECTURE.md`).
+//! files is its `Controller` in `control/`, one of these blocks, one table in `file.rs` and one
+//! arm in `validate.rs` (the steps: `docs/ARCHITECTURE.md`).
 
 use std::fmt;
 

@@ -6,8 +6,8 @@
 //! then checks values and their combination (a negative mass, a hover beyond the motors' limit,
 //! a controller that does not fit the model) and reports `key` and its line in the file. A
 //! validated scenario's [`Plan`] is open loop with any model, or a closed-loop controller
-//! ([`FlightController`]: the altitude PID, the planar cascade, the geometric controller),
-//! which brings its model, tracking a reference.
+//! ([`FlightController`], one per controller in [`controllers`]), which brings its model,
+//! tracking a reference.
 
 pub mod controllers;
 mod file;
@@ -146,7 +146,7 @@ impl Plan {
         }
     }
 
-    /// The controller's key in scenario files: "none", "altitude", "planar" or "geometric".
+    /// The controller's key in scenario files (`controller.kind`; "none" open loop).
     pub fn controller_name(&self) -> &'static str {
         match self {
             Plan::OpenLoop { .. } => "none",
