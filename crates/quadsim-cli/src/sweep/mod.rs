@@ -34,6 +34,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use anyhow::Context as _;
 use quadsim::scenario::{Scenario, ScenarioError};
 use rayon::prelude::*;
 
@@ -180,10 +181,10 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         Some((k, n)) => format!("{name}_summary.shard{k}of{n}"),
     };
     let summary_path = opts.out_dir.join(format!("{stem}.csv"));
-    let tmp_path = opts
-        .out_dir
-        .join(format!(".{stem}.csv.{}.tmp", std::process::id()));
-    let mut out = std::io::BufWriter::new(std::fs::File::create(&tmp_path)?);
+    // The summary is written to a temporary file and committed last, after its MAT-file and
+    // figure were made from it: a summary under its final name means the sweep finished.
+    let mut out = quadsim::report::AtomicFile::create(&summary_path)?;
+    let cannot = || format!("cannot write {}", summary_path.display());
     let mut header = String::from("sample");
     for v in &sweep.vary {
         let _ = write!(header, ",{}", v.key);
@@ -191,7 +192,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     for m in METRICS {
         let _ = write!(header, ",{m}");
     }
-    writeln!(out, "{header}")?;
+    writeln!(out, "{header}").with_context(cannot)?;
 
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new((last - first) as u64);
@@ -250,7 +251,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
                 let _ = write!(line, ",{v}");
             }
             let _ = write!(line, ",{}", u8::from(m.crashed));
-            writeln!(out, "{line}")?;
+            writeln!(out, "{line}").with_context(cannot)?;
             for (c, v) in columns.iter_mut().zip(nums) {
                 if v.is_finite() {
                     c.push(v);
@@ -266,11 +267,9 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         start = end;
     }
     bar.finish_and_clear();
-    out.flush()?;
-    drop(out);
-    std::fs::rename(&tmp_path, &summary_path)?;
+    out.flush().with_context(cannot)?;
     let mat_path = opts.out_dir.join(format!("{stem}.mat"));
-    write_summary_mat(&summary_path, &mat_path, seed)?;
+    write_summary_mat(out.temp_path(), &mat_path, seed)?;
     for c in &mut columns {
         c.sort_by(f64::total_cmp);
     }
@@ -282,6 +281,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
             quadsim::report::figure::Format::Svg,
         ],
     )?;
+    out.commit()?;
     files.insert(0, summary_path);
     files.insert(1, mat_path);
     files.append(&mut figs);

@@ -186,10 +186,15 @@ impl Figure {
     }
 
     /// Writes `base.<ext>` for every format, each file atomically; returns the paths written.
+    /// The extension is appended to `base` (whose name may contain dots: `a.shard1of2_metrics`
+    /// becomes `a.shard1of2_metrics.png`).
     pub fn write(&self, base: &Path, formats: &[Format]) -> Result<Vec<PathBuf>, FigureError> {
         let mut written = Vec::new();
         for f in formats {
-            let path = base.with_extension(f.extension());
+            let mut name = base.as_os_str().to_owned();
+            name.push(".");
+            name.push(f.extension());
+            let path = PathBuf::from(name);
             write_atomic(&path, &self.render(*f)?)?;
             written.push(path);
         }

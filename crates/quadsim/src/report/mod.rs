@@ -164,42 +164,109 @@ pub fn create_out_dir(dir: &Path) -> Result<(), OutputError> {
     })
 }
 
-/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
+/// A file written whole or not at all.
+///
+/// The bytes go to a temporary file created exclusively in the target's folder under a fresh
+/// random name (`.NAME.XXXXXX.tmp`: never an existing file, never through a planted link), which
+/// [`AtomicFile::commit`] renames over the target; dropped uncommitted (an error, an interrupt
+/// that unwinds), the temporary file is removed. Temporary files are created by the `tempfile`
+/// crate (`O_EXCL`, random names).
+#[derive(Debug)]
+pub struct AtomicFile {
+    path: PathBuf,
+    out: std::io::BufWriter<tempfile::NamedTempFile>,
+}
+
+impl AtomicFile {
+    /// A new temporary file for `path`. Refuses a target that exists and is not a regular file
+    /// (a folder, a device node) or whose folder does not exist; a symbolic link at `path` is
+    /// replaced itself on commit, its target left alone.
+    pub fn create(path: &Path) -> Result<AtomicFile, WriteError> {
+        let err = |source| WriteError {
+            path: path.to_path_buf(),
+            source,
+        };
+        if let Ok(m) = fs::symlink_metadata(path) {
+            let t = m.file_type();
+            if !(t.is_file() || t.is_symlink()) {
+                return Err(err(std::io::Error::other(
+                    "it exists and is not a regular file (a folder or a device); not replacing it",
+                )));
+            }
+        }
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let name = path
+            .file_name()
+            .ok_or_else(|| err(std::io::Error::other("no file name")))?
+            .to_string_lossy()
+            .into_owned();
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!(".{name}."))
+            .suffix(".tmp")
+            .tempfile_in(&dir)
+            .map_err(err)?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            out: std::io::BufWriter::new(tmp),
+        })
+    }
+
+    /// The target's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The path of the temporary file (until commit).
+    pub fn temp_path(&self) -> &Path {
+        self.out.get_ref().path()
+    }
+
+    /// Flushes, syncs and renames the temporary file over the target.
+    pub fn commit(self) -> Result<(), WriteError> {
+        let path = self.path;
+        let err = |source| WriteError {
+            path: path.clone(),
+            source,
+        };
+        let tmp = self.out.into_inner().map_err(|e| err(e.into_error()))?;
+        tmp.as_file().sync_all().map_err(err)?;
+        tmp.persist(&path).map_err(|e| err(e.error))?;
+        Ok(())
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.out.write(buf)
+    }
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.out.write_all(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// Writes `bytes` to `path` atomically ([`AtomicFile`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic_with(path, |w| w.write_all(bytes))
 }
 
-/// Writes to `path` atomically what `fill` writes into a buffered temporary file in the same
-/// folder (renamed over `path` once `fill` succeeded; removed when anything fails).
+/// Writes to `path` atomically what `fill` writes into an [`AtomicFile`] (committed once `fill`
+/// succeeded; removed when anything fails).
 pub fn write_atomic_with(
     path: &Path,
-    fill: impl FnOnce(&mut std::io::BufWriter<fs::File>) -> std::io::Result<()>,
+    fill: impl FnOnce(&mut AtomicFile) -> std::io::Result<()>,
 ) -> Result<(), WriteError> {
-    let err = |source| WriteError {
+    let mut f = AtomicFile::create(path)?;
+    fill(&mut f).map_err(|source| WriteError {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| err(std::io::Error::other("no file name")))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut w = std::io::BufWriter::new(fs::File::create(&tmp)?);
-        fill(&mut w)?;
-        let f = w.into_inner().map_err(|e| e.into_error())?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(err)
+    })?;
+    f.commit()
 }
 
 #[cfg(test)]
@@ -221,6 +288,62 @@ mod tests {
         assert!(!bad.exists());
         let left: Vec<_> = fs::read_dir(&dir).unwrap().collect();
         assert_eq!(left.len(), 1, "only a.txt remains");
+        // A failing fill leaves the old file and no temporary file.
+        let e = write_atomic_with(&p, |w| {
+            w.write_all(b"partial")?;
+            Err(std::io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("a.txt") && e.to_string().contains("disk full"));
+        assert_eq!(fs::read(&p).unwrap(), b"second");
+        assert_eq!(
+            fs::read_dir(&dir).unwrap().count(),
+            1,
+            "no temporary file left"
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn planted_links_and_device_nodes_are_never_written_through() {
+        let dir = std::env::temp_dir().join(format!("quadsim-links-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        let victim = dir.join("victim.txt");
+        fs::write(&victim, b"precious").unwrap();
+        // Links planted at every name the old scheme (.NAME.PID.tmp) would have used, and at
+        // the target itself.
+        let target = dir.join("out.csv");
+        std::os::unix::fs::symlink(
+            &victim,
+            dir.join(format!(".out.csv.{}.tmp", std::process::id())),
+        )
+        .unwrap();
+        std::os::unix::fs::symlink(&victim, &target).unwrap();
+        write_atomic(&target, b"data").unwrap();
+        assert_eq!(
+            fs::read(&victim).unwrap(),
+            b"precious",
+            "the link's target is untouched"
+        );
+        assert!(!fs::symlink_metadata(&target)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read(&target).unwrap(), b"data");
+        // A device node (or a folder) is refused, not replaced.
+        let e = write_atomic(Path::new("/dev/null"), b"x").unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        use std::os::unix::fs::FileTypeExt;
+        assert!(fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device());
+        let sub = dir.join("sub");
+        fs::create_dir(&sub).unwrap();
+        assert!(write_atomic(&sub, b"x").is_err());
+        assert!(sub.is_dir());
         fs::remove_dir_all(&dir).unwrap();
     }
 }
