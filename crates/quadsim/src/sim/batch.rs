@@ -330,7 +330,6 @@ fn fly_lanes<const N: usize, const D: usize>(
     let (mut k1, mut k2, mut k3, mut k4, mut ys) =
         ([zero; D], [zero; D], [zero; D], [zero; D], [zero; D]);
     let nseg = bounds.len() - 1;
-    let mut recorded_any = false;
     for seg in 0..nseg {
         let (start, end) = (bounds[seg], bounds[seg + 1]);
         let ticks = euler_steps(end - start, 1.0 / rate_hz);
@@ -343,10 +342,8 @@ fn fly_lanes<const N: usize, const D: usize>(
                 target = targets(seg, t);
             }
             let u = command(&ctrl, &x, &target).omega;
-            if !recorded_any || k > 0 {
-                record(&live, t, &x, &u);
-                recorded_any = true;
-            }
+            // Every tick is a row (as in `fly`).
+            record(&live, t, &x, &u);
             let t1 = if k + 1 == ticks {
                 end
             } else {

@@ -8,7 +8,7 @@
 //! ([`Timing::Continuous`]: its own states are states of the ODE) or at a fixed rate
 //! ([`Timing::Periodic`]: the command is computed at each tick from the state at the tick and
 //! held until the next, the controller's states advance by their rate times the tick, and the
-//! plant is integrated tick by tick, fixed steps in place). With the ground on, ode45 locates
+//! plant is integrated tick by tick, fixed steps in place; every tick is a row, and the end). With the ground on, ode45 locates
 //! touchdown and lift-off as events (the vehicle never goes below z = 0 and rests exactly),
 //! fixed-step methods project after each step; landings are inelastic stops.
 //!
@@ -218,9 +218,10 @@ where
                 for k in 0..ticks {
                     let obs = observe(reference, seg, n, t, &s);
                     let u = controller.command(&obs, &mut rate);
-                    if traj.t.is_empty() || k > 0 {
-                        push(&mut traj, &obs, &u);
-                    }
+                    // Every tick is a row, a segment's first included: only the last segment
+                    // records its end, so a boundary is recorded once, by the segment that
+                    // starts there, with the command applied from it on.
+                    push(&mut traj, &obs, &u);
                     let t1 = if k + 1 == ticks {
                         end
                     } else {
