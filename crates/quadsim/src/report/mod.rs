@@ -203,11 +203,14 @@ impl AtomicFile {
             .ok_or_else(|| err(std::io::Error::other("no file name")))?
             .to_string_lossy()
             .into_owned();
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .map_err(err)?;
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        // The mode of a file made by File::create (0666 less the umask), not the temporary
+        // file's private 0600: outputs in a shared folder stay readable.
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let tmp = builder.tempfile_in(&dir).map_err(err)?;
         Ok(AtomicFile {
             path: path.to_path_buf(),
             out: std::io::BufWriter::new(tmp),
@@ -332,6 +335,12 @@ mod tests {
             .file_type()
             .is_symlink());
         assert_eq!(fs::read(&target).unwrap(), b"data");
+        // The same mode as a file made the ordinary way.
+        use std::os::unix::fs::PermissionsExt;
+        let plain = dir.join("plain.txt");
+        fs::write(&plain, b"p").unwrap();
+        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&target), mode(&plain));
         // A device node (or a folder) is refused, not replaced.
         let e = write_atomic(Path::new("/dev/null"), b"x").unwrap_err();
         assert!(e.to_string().contains("not a regular file"), "{e}");
