@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use quadsim::display::num;
 use quadsim::lab::{final_states_table, run_lab, LabConfig};
 use quadsim::model::Vehicle;
 use quadsim::reference::ThrustRatios;
@@ -114,70 +115,112 @@ struct LabArgs {
         long,
         value_name = "SECONDS",
         conflicts_with = "euler_steps",
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        value_parser = euler_dt
     )]
     euler_dt: Option<f64>,
     /// Forward-Euler steps per 5-second flight (sets the step to 5 s / N).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = euler_steps)]
     euler_steps: Option<usize>,
     /// Vehicle preset (see `quadsim vehicles`).
-    #[arg(long, value_name = "NAME", default_value = "crazyflie")]
-    vehicle: String,
+    #[arg(long, value_name = "NAME", default_value = "crazyflie", value_parser = vehicle)]
+    vehicle: Vehicle,
     /// Figure formats, comma separated: png, svg.
     #[arg(
         long,
         value_name = "LIST",
         default_value = "png,svg",
-        value_delimiter = ','
+        value_delimiter = ',',
+        value_parser = format
     )]
-    format: Vec<String>,
+    format: Vec<Format>,
     /// Ascend thrust as a multiple of the weight m·g (> 1).
-    #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().ascend, allow_negative_numbers = true)]
+    #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().ascend, allow_negative_numbers = true, value_parser = |s: &str| ratio(s, |r, v| r.ascend = v))]
     ascend: f64,
     /// Hover thrust as a multiple of the weight m·g.
-    #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().hover, allow_negative_numbers = true)]
+    #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().hover, allow_negative_numbers = true, value_parser = |s: &str| ratio(s, |r, v| r.hover = v))]
     hover: f64,
     /// Descend thrust as a multiple of the weight m·g (0 to < 1).
-    #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().descend, allow_negative_numbers = true)]
+    #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().descend, allow_negative_numbers = true, value_parser = |s: &str| ratio(s, |r, v| r.descend = v))]
     descend: f64,
 }
 
+/// The most forward-Euler steps per 5 s the lab takes: its twelve runs hold 40 values per step
+/// of one 5-second run (3 runs × 3 values in exercise 1, 7 in exercise 2, 3 × 3 and 3 × 5 in
+/// the two exercise 3 runs), which must fit the flight memory budget together.
+fn lab_max_steps() -> usize {
+    quadsim::sim::Limits::default().memory as usize / (40 * quadsim::sim::BYTES_PER_VALUE as usize)
+}
+
+fn number(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("'{s}' is not a number"))
+}
+
+fn euler_dt(s: &str) -> Result<f64, String> {
+    let dt = number(s)?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!(
+            "must be a positive number of seconds, got {}",
+            num(&dt)
+        ));
+    }
+    let most = lab_max_steps();
+    if 5.0 / dt > most as f64 {
+        return Err(format!(
+            "{} s gives {:.3e} steps per 5 s; the lab's runs fit its memory budget with at most {most} ({} s)",
+            num(&dt),
+            5.0 / dt,
+            num(&(5.0 / most as f64))
+        ));
+    }
+    Ok(dt)
+}
+
+fn euler_steps(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number"))?;
+    let most = lab_max_steps();
+    if n == 0 || n > most {
+        return Err(format!(
+            "must be 1 to {most} (the lab's runs must fit its memory budget), got {n}"
+        ));
+    }
+    Ok(n)
+}
+
+fn vehicle(s: &str) -> Result<Vehicle, String> {
+    Vehicle::preset(s).map_err(|e| e.to_string())
+}
+
+fn format(s: &str) -> Result<Format, String> {
+    Format::parse(s).ok_or_else(|| format!("unknown figure format '{s}' (use png, svg)"))
+}
+
+/// A thrust ratio, checked as the lab checks it (`set` puts it into the default ratios).
+fn ratio(s: &str, set: fn(&mut ThrustRatios, f64)) -> Result<f64, String> {
+    let v = number(s)?;
+    let mut r = ThrustRatios::default();
+    set(&mut r, v);
+    r.validate().map(|_| v).map_err(|e| e.to_string())
+}
+
 fn lab(args: LabArgs) -> Result<()> {
-    let vehicle = Vehicle::preset(&args.vehicle)?;
     let euler_dt = match (args.euler_dt, args.euler_steps) {
-        (Some(dt), _) => {
-            anyhow::ensure!(
-                dt.is_finite() && dt > 0.0,
-                "--euler-dt must be a positive number of seconds, got {dt}"
-            );
-            anyhow::ensure!(
-                15.0 / dt <= quadsim::scenario::MAX_STEPS,
-                "--euler-dt {dt:e} s needs {:.3e} steps for the 15 s exercise; the limit is {:e}",
-                15.0 / dt,
-                quadsim::scenario::MAX_STEPS
-            );
-            dt
-        }
-        (None, Some(0)) => anyhow::bail!("--euler-steps must be at least 1"),
-        (None, Some(n)) => {
-            anyhow::ensure!(
-                3.0 * n as f64 <= quadsim::scenario::MAX_STEPS,
-                "--euler-steps {n} per 5 s gives {:.3e} steps for the 15 s exercise; the limit is {:e}",
-                3.0 * n as f64,
-                quadsim::scenario::MAX_STEPS
-            );
-            5.0 / n as f64
-        }
+        (Some(dt), _) => dt,
+        (None, Some(n)) => 5.0 / n as f64,
         (None, None) => 0.05,
     };
     let mut formats = Vec::new();
-    for f in &args.format {
-        let fmt = Format::parse(f)
-            .with_context(|| format!("--format: unknown figure format '{f}' (use png, svg)"))?;
-        if !formats.contains(&fmt) {
-            formats.push(fmt);
+    for f in args.format {
+        if !formats.contains(&f) {
+            formats.push(f);
         }
     }
+    let vehicle = args.vehicle;
     let cfg = LabConfig {
         out_dir: args.out,
         vehicle,
@@ -242,7 +285,8 @@ fn describe(s: &Scenario) -> String {
 fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
     let s = quadsim::scenario::load(&file)?;
     let out = out.unwrap_or_else(|| PathBuf::from("quadsim-out").join(&s.name));
-    let report = quadsim::scenario::run::run_scenario(&s, &out)?;
+    let report = quadsim::scenario::run::run_scenario(&s, &out)
+        .with_context(|| file.display().to_string())?;
     println!("quadsim run: {}", describe(&s));
     println!("wrote {} files:", report.files.len());
     for f in &report.files {

@@ -146,37 +146,51 @@ fn assert_fails(args: &[&str], code: i32, needle: &str, out: &Path) {
 fn bad_input_is_one_clear_line_and_leaves_nothing() {
     let (_guard, out) = temp_dir("bad");
     let o = out.to_str().unwrap();
+    // Values out of range are usage errors (exit code 2, as clap's own), naming the flag.
     assert_fails(
         &["lab", "--out", o, "--vehicle", "nope"],
-        1,
+        2,
         "unknown vehicle 'nope'",
         &out,
     );
     assert_fails(
         &["lab", "--out", o, "--euler-dt", "-0.05"],
-        1,
+        2,
         "--euler-dt",
         &out,
     );
     assert_fails(
         &["lab", "--out", o, "--euler-dt", "0"],
-        1,
+        2,
         "--euler-dt",
         &out,
     );
     assert_fails(
         &["lab", "--out", o, "--euler-steps", "0"],
-        1,
+        2,
         "--euler-steps",
         &out,
     );
     assert_fails(
         &["lab", "--out", o, "--ascend", "0.9"],
-        1,
+        2,
         "ascend thrust ratio",
         &out,
     );
-    assert_fails(&["lab", "--out", o, "--format", "gif"], 1, "gif", &out);
+    assert_fails(&["lab", "--out", o, "--format", "gif"], 2, "gif", &out);
+    // Beyond what the lab's runs can store: refused up front, not an out-of-memory abort.
+    assert_fails(
+        &["lab", "--out", o, "--euler-steps", "100000000"],
+        2,
+        "memory budget",
+        &out,
+    );
+    assert_fails(
+        &["lab", "--out", o, "--euler-dt", "1e-300"],
+        2,
+        "memory budget",
+        &out,
+    );
     // Bad usage: clap's own message, exit code 2.
     assert_fails(&["lab", "--out", o, "--euler-dt", "abc"], 2, "abc", &out);
     assert_fails(&["lab", "--no-such-option"], 2, "--no-such-option", &out);

@@ -3,29 +3,39 @@
 //! included, on caller-owned buffers), and a whole `ode45` run only grows its output buffers
 //! (amortised doubling: a logarithmic number of allocations, not one per step).
 //!
-//! This file holds a single test so no other test's allocations run concurrently.
+//! Allocations are counted per thread (the test's own, where the code under test runs), so the
+//! test harness allocating on its main thread meanwhile does not count; the file still holds a
+//! single test.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use quadsim_ode::{ode45, AbsTol, FixedMethod, FixedStepper, Ode45Options, Ode45Stepper, Stepper};
 
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // A const-initialised thread-local: reading it never allocates.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // During thread teardown the thread-local may be gone; such allocations are not the test's.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
 
 // SAFETY: forwards to the system allocator, only counting calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.alloc(layout)
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.realloc(ptr, layout, new_size)
     }
 }
@@ -33,8 +43,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations made so far by this thread.
 fn allocs() -> usize {
-    ALLOCS.load(Ordering::Relaxed)
+    ALLOCS.with(Cell::get)
 }
 
 /// A 13-state rigid body (position, velocity, quaternion, body rates) with constant thrust and

@@ -72,17 +72,17 @@ pub enum LabError {
     #[error(transparent)]
     Mission(#[from] MissionError),
     /// A simulation failed.
-    #[error("exercise {exercise}, {run}: {source}")]
+    #[error("exercise {exercise}, {run}: {cause}")]
     Sim {
         /// Exercise number.
         exercise: u8,
         /// Which run.
         run: String,
         /// Cause.
-        source: SimError,
+        cause: SimError,
     },
     /// The closed-loop hold height is not a positive number.
-    #[error("closed-loop hold height must be a positive number of metres, got {0}")]
+    #[error("closed-loop hold height must be a positive number of metres, got {}", crate::display::num(.0))]
     HoldHeight(f64),
     /// No figure format selected.
     #[error("no figure format selected (use png, svg or both)")]
@@ -264,10 +264,10 @@ where
                     model,
                     traj,
                 })
-                .map_err(|source| LabError::Sim {
+                .map_err(|cause| LabError::Sim {
                     exercise,
                     run: format!("{what}, {}", m.key()),
-                    source,
+                    cause,
                 })
         })
         .collect()

@@ -41,6 +41,7 @@
 //! ```
 
 pub mod control;
+pub mod display;
 pub mod lab;
 pub mod lanes;
 pub mod model;

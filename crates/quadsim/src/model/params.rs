@@ -35,12 +35,17 @@ pub struct Vehicle {
 
 /// A vehicle parameter that is not a positive finite number.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("vehicle '{vehicle}': {field} must be a positive finite number (omega_min: at least 0 and below omega_max), got {value}")]
+#[error(
+    "vehicle '{vehicle}': {field} must be {requirement}, got {}",
+    crate::display::num(value)
+)]
 pub struct InvalidVehicle {
     /// The vehicle's name.
     pub vehicle: String,
     /// The offending field.
     pub field: &'static str,
+    /// What it must be ("a positive finite number").
+    pub requirement: &'static str,
     /// Its value.
     pub value: f64,
 }
@@ -149,6 +154,7 @@ impl Vehicle {
                 return Err(InvalidVehicle {
                     vehicle: self.name.clone(),
                     field,
+                    requirement: "a positive finite number",
                     value,
                 });
             }
@@ -158,6 +164,7 @@ impl Vehicle {
             return Err(InvalidVehicle {
                 vehicle: self.name.clone(),
                 field: "omega_min",
+                requirement: "at least 0 and below omega_max",
                 value: self.omega_min,
             });
         }

@@ -85,6 +85,15 @@ impl Reference {
         }
     }
 
+    /// The duration of segment `i` (from 0) [s].
+    pub fn duration_of(&self, i: usize) -> f64 {
+        match self {
+            Reference::Waypoints(w) => w.get(i).map_or(0.0, |w| w.hold),
+            Reference::Open { durations } => durations.get(i).copied().unwrap_or(0.0),
+            _ => self.duration(),
+        }
+    }
+
     /// Times where the reference jumps (segment boundaries), from 0 to the end.
     pub fn boundaries(&self) -> Vec<f64> {
         let mut b = vec![0.0];

@@ -37,7 +37,10 @@ impl Default for ThrustRatios {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MissionError {
     /// A thrust ratio outside its mode's range.
-    #[error("{mode} thrust ratio must be {range}, got {value}")]
+    #[error(
+        "{mode} thrust ratio must be {range}, got {}",
+        crate::display::num(value)
+    )]
     Ratio {
         /// The mode.
         mode: &'static str,
@@ -47,7 +50,10 @@ pub enum MissionError {
         value: f64,
     },
     /// A segment duration that is not a positive finite number.
-    #[error("segment {index}: duration must be a positive finite number of seconds, got {value}")]
+    #[error(
+        "segment {index}: duration must be a positive finite number of seconds, got {}",
+        crate::display::num(value)
+    )]
     Duration {
         /// Segment index (from 1).
         index: usize,
@@ -55,7 +61,10 @@ pub enum MissionError {
         value: f64,
     },
     /// A custom thrust or speed that is negative or not finite.
-    #[error("segment {index}: {what} must be non-negative and finite, got {value}")]
+    #[error(
+        "segment {index}: {what} must be non-negative and finite, got {}",
+        crate::display::num(value)
+    )]
     Input {
         /// Segment index (from 1).
         index: usize,
@@ -65,7 +74,10 @@ pub enum MissionError {
         value: f64,
     },
     /// A waypoint's position or yaw that is not a finite number.
-    #[error("setpoint {index}: position and yaw must be finite numbers, got {value}")]
+    #[error(
+        "setpoint {index}: position and yaw must be finite numbers, got {}",
+        crate::display::num(value)
+    )]
     Setpoint {
         /// Waypoint index (from 1).
         index: usize,

@@ -101,13 +101,12 @@ pub fn write_all(dir: &Path, files: &[Artifact]) -> Result<Vec<PathBuf>, OutputE
 
 /// A file that could not be written.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot write {}: {source}", path.display())]
+#[error("cannot write {}: {cause}", path.display())]
 pub struct WriteError {
     /// The file.
     pub path: PathBuf,
-    /// The cause.
-    #[source]
-    pub source: std::io::Error,
+    /// The cause (in the message, not a `source()`, so that a chain prints it once).
+    pub cause: std::io::Error,
 }
 
 /// Why a report's files were not written (shared by `quadsim lab` and `quadsim run`).
@@ -184,7 +183,7 @@ impl AtomicFile {
     pub fn create(path: &Path) -> Result<AtomicFile, WriteError> {
         let err = |source| WriteError {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         };
         if let Ok(m) = fs::symlink_metadata(path) {
             let t = m.file_type();
@@ -232,7 +231,7 @@ impl AtomicFile {
         let path = self.path;
         let err = |source| WriteError {
             path: path.clone(),
-            source,
+            cause: source,
         };
         let tmp = self.out.into_inner().map_err(|e| err(e.into_error()))?;
         tmp.as_file().sync_all().map_err(err)?;
@@ -267,7 +266,7 @@ pub fn write_atomic_with(
     let mut f = AtomicFile::create(path)?;
     fill(&mut f).map_err(|source| WriteError {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     })?;
     f.commit()
 }

@@ -21,6 +21,8 @@ pub trait FlightController: fmt::Debug + Send + Sync {
     fn label(&self) -> &'static str;
     /// The model it flies.
     fn model(&self) -> ModelChoice;
+    /// How many values each row records besides the state (its `Controller::recorded`).
+    fn recorded(&self) -> usize;
     /// Flies scenario `s`, tracking `reference`.
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError>;
     /// The flight as the SIMD batch flies it (`sim::batch`), for the controllers it has.
@@ -48,6 +50,9 @@ impl FlightController for AltitudeSpec {
     fn model(&self) -> ModelChoice {
         ModelChoice::Quad1d
     }
+    fn recorded(&self) -> usize {
+        crate::control::altitude::RECORDED.len()
+    }
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
         let (v, g) = (&s.vehicle, s.g);
         let pid = AltitudePid::new(v, g, self.gains, self.anti_windup);
@@ -74,6 +79,9 @@ impl FlightController for PlanarSpec {
     }
     fn model(&self) -> ModelChoice {
         ModelChoice::Quad2d
+    }
+    fn recorded(&self) -> usize {
+        crate::control::planar::RECORDED.len()
     }
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
         let (v, g) = (&s.vehicle, s.g);
@@ -103,6 +111,9 @@ impl FlightController for GeometricSpec {
     }
     fn model(&self) -> ModelChoice {
         ModelChoice::Quad3d(self.model)
+    }
+    fn recorded(&self) -> usize {
+        crate::model::quad3d::INPUTS.len()
     }
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
         fly(&self.flight(s, reference), &s.method)

@@ -31,6 +31,16 @@ use crate::trajectory::Trajectory;
 use file::File;
 use validate::Validator;
 
+/// The longest mission [s] (115 days): longer ones are typos, not flights.
+pub const MAX_DURATION: f64 = 1e7;
+
+/// How far from the origin a reference may reach [m].
+pub const MAX_DISTANCE: f64 = 1e6;
+
+/// The longest scenario name [bytes]: with the longest suffix quadsim adds
+/// (`_summary.shardKofN_metrics.png`) a file name stays within the usual 255 bytes.
+pub const MAX_NAME: usize = 200;
+
 /// The most steps (or controller ticks) one run may take.
 pub const MAX_STEPS: f64 = 5e7;
 
@@ -92,6 +102,17 @@ pub enum ModelChoice {
 }
 
 impl ModelChoice {
+    /// State dimension.
+    pub fn dim(&self) -> usize {
+        use crate::model::{quad1d, quad2d, quad3d};
+        match self {
+            ModelChoice::Quad1d => quad1d::STATE.len(),
+            ModelChoice::Quad2d => quad2d::STATE.len(),
+            ModelChoice::Quad3d(m) if m.motor_dynamics => quad3d::FULL_DIM,
+            ModelChoice::Quad3d(_) => quad3d::RIGID_DIM,
+        }
+    }
+
     /// Which model.
     pub fn kind(&self) -> ModelKind {
         match self {
@@ -168,6 +189,20 @@ impl Plan {
             Plan::OpenLoop { schedule, .. } => schedule.reference(),
             Plan::ClosedLoop { reference, .. } => reference.clone(),
         }
+    }
+
+    /// Values in each stored row: the time, the state, the recorded inputs (an open-loop 3D
+    /// flight records its motor commands).
+    pub fn row_values(&self) -> usize {
+        let recorded = match self {
+            Plan::OpenLoop {
+                model: ModelChoice::Quad3d(_),
+                ..
+            } => crate::model::quad3d::INPUTS.len(),
+            Plan::OpenLoop { .. } => 0,
+            Plan::ClosedLoop { controller, .. } => controller.recorded(),
+        };
+        1 + self.model().dim() + recorded
     }
 
     /// Whether a controller closes the loop.

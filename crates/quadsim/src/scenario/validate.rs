@@ -7,15 +7,16 @@ use super::file::{ControllerT, File, InitialT, MissionT, SolverT, VehicleT};
 use std::sync::Arc;
 
 use super::controllers::{AltitudeSpec, GeometricSpec, PlanarSpec};
-use super::MAX_STEPS;
 use super::{FlightController, Model3d, ModelChoice, ModelKind, Plan, Scenario, ScenarioError};
+use super::{MAX_DISTANCE, MAX_DURATION, MAX_NAME, MAX_STEPS};
 use crate::control::{AltitudeGains, GeometricGains, PlanarGains, Timing};
+use crate::display::num;
 use crate::model::quad3d::{MOTORS, QUAT};
 use crate::model::{Ground, Layout, Vehicle};
 use crate::ode::{AbsTol, Ode45Options};
 use crate::reference::{FlightMode, Reference, Schedule, Segment, ThrustRatios, Waypoint};
 use crate::report::figure::Format;
-use crate::sim::Method;
+use crate::sim::{human_bytes, rows_needed, Limits, Method, BYTES_PER_VALUE};
 
 pub(super) struct Validator<'a> {
     pub(super) text: &'a str,
@@ -68,13 +69,13 @@ impl Validator<'_> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
-            Err(self.err(key, format!("must be a positive number, got {v}")))
+            Err(self.err(key, format!("must be a positive number, got {}", num(&v))))
         }
     }
 
     fn finite(&self, key: &str, v: &[f64]) -> Result<(), ScenarioError> {
         match v.iter().find(|x| !x.is_finite()) {
-            Some(x) => Err(self.err(key, format!("must be finite, got {x}"))),
+            Some(x) => Err(self.err(key, format!("must be finite, got {}", num(x)))),
             None => Ok(()),
         }
     }
@@ -106,7 +107,11 @@ impl Validator<'_> {
             if !(d.is_finite() && *d >= 0.0) {
                 return Err(self.err(
                     "model.drag",
-                    format!("component {} must be a non-negative number, got {d}", i + 1),
+                    format!(
+                        "component {} must be a non-negative number, got {}",
+                        i + 1,
+                        num(d)
+                    ),
                 ));
             }
         }
@@ -124,9 +129,19 @@ impl Validator<'_> {
         };
         let (controller, timing) = self.controller(&f.controller, kind, model3d)?;
         let plan = self.plan(&f.mission, kind, controller, model3d)?;
+        self.bounds(&plan)?;
         let x0 = self.initial(&f.initial, kind, &vehicle, g, f.model.motor_dynamics)?;
+        if f.model.ground && f.initial.position[2] < 0.0 {
+            return Err(self.err(
+                "initial.position",
+                format!(
+                    "z = {} m is below the ground (model.ground = true)",
+                    num(&f.initial.position[2])
+                ),
+            ));
+        }
         let method = self.method(&f.solver)?;
-        self.work(plan.duration(), &method, &timing)?;
+        self.work(&plan, &method, &timing)?;
         let mut formats = Vec::new();
         for s in &f.output.formats {
             match Format::parse(s) {
@@ -146,8 +161,16 @@ impl Validator<'_> {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "scenario".into())
         });
-        if name.is_empty() || name.contains(['/', '\\']) {
-            return Err(self.err("name", "must be a non-empty name without path separators"));
+        if name.is_empty()
+            || name.len() > MAX_NAME
+            || name.starts_with('.')
+            || name.contains(['/', '\\'])
+            || name.chars().any(char::is_control)
+        {
+            return Err(self.err(
+                "name",
+                format!("must be a name of 1 to {MAX_NAME} bytes, without path separators, control characters or a leading '.' (it names the output files)"),
+            ));
         }
         Ok(Scenario {
             name,
@@ -252,7 +275,7 @@ impl Validator<'_> {
                     if x.is_finite() && x >= 0.0 {
                         Ok(x)
                     } else {
-                        Err(self.err(key, format!("must be a non-negative number, got {x}")))
+                        Err(self.err(key, format!("must be a non-negative number, got {}", num(&x))))
                     }
                 };
                 Some(Arc::new(AltitudeSpec {
@@ -412,6 +435,55 @@ impl Validator<'_> {
         Ok((schedule, ratios))
     }
 
+    /// What no mission may be: longer than [`MAX_DURATION`], with a segment too short to tell
+    /// its end from its start, or reaching farther than [`MAX_DISTANCE`] from the origin.
+    fn bounds(&self, plan: &Plan) -> Result<(), ScenarioError> {
+        let key = match plan {
+            Plan::OpenLoop { .. } => "mission.segments",
+            Plan::ClosedLoop { reference, .. } => match reference {
+                Reference::Circle { .. } => "mission.circle",
+                Reference::FigureEight { .. } => "mission.figure_eight",
+                _ => "mission.waypoints",
+            },
+        };
+        let d = plan.duration();
+        if d > MAX_DURATION {
+            return Err(self.err(
+                key,
+                format!(
+                    "the mission lasts {} s; the most is {MAX_DURATION:e} s",
+                    num(&d)
+                ),
+            ));
+        }
+        let b = plan.reference().boundaries();
+        if let Some(i) = b.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(self.err(
+                key,
+                format!(
+                    "segment {}: {} s after {} s is the same time in double precision; make it longer or the ones before shorter",
+                    i + 1,
+                    num(&(plan.reference().duration_of(i))),
+                    num(&b[i])
+                ),
+            ));
+        }
+        let far = |p: &[f64; 3], reach: f64| p.iter().any(|v| v.abs() + reach > MAX_DISTANCE);
+        let beyond = match plan.reference() {
+            Reference::Waypoints(w) => w.iter().any(|w| far(&w.pos, 0.0)),
+            Reference::Circle { center, radius, .. } => far(&center, radius),
+            Reference::FigureEight { center, a, b, .. } => far(&center, a.max(b)),
+            Reference::Open { .. } => false,
+        };
+        if beyond {
+            return Err(self.err(
+                key,
+                format!("the reference reaches farther than {MAX_DISTANCE:e} m from the origin"),
+            ));
+        }
+        Ok(())
+    }
+
     /// What no closed-loop mission has: open-loop segments.
     fn no_segments(&self, m: &MissionT) -> Result<(), ScenarioError> {
         if m.segments.is_some() || m.ratios.is_some() {
@@ -523,7 +595,7 @@ impl Validator<'_> {
                     if !(wm.is_finite() && wm >= 0.0) {
                         return Err(self.err(
                             "initial.motor_speed",
-                            format!("must be a non-negative number of rad/s, got {wm}"),
+                            format!("must be a non-negative number of rad/s, got {}", num(&wm)),
                         ));
                     }
                     x.extend_from_slice(&[wm; MOTORS.end - MOTORS.start]);
@@ -538,9 +610,11 @@ impl Validator<'_> {
         })
     }
 
-    /// Refuses runs whose step or tick count alone would exhaust memory or time (a typo like
-    /// `dt = 1e-12`), before anything is allocated.
-    fn work(&self, duration: f64, method: &Method, timing: &Timing) -> Result<(), ScenarioError> {
+    /// Refuses runs whose step or tick count alone would take too long (a typo like
+    /// `dt = 1e-12`) or whose stored rows would pass the memory budget (`sim::Limits`), before
+    /// anything is allocated: what `run` refuses up front, `check` refuses.
+    fn work(&self, plan: &Plan, method: &Method, timing: &Timing) -> Result<(), ScenarioError> {
+        let duration = plan.duration();
         let check = |key: &str, count: f64, what: &str| {
             if count > MAX_STEPS {
                 Err(self.err(
@@ -564,7 +638,36 @@ impl Validator<'_> {
         if let Timing::Periodic { rate_hz } = timing {
             check("controller.rate_hz", duration * rate_hz, "controller ticks")?;
         }
-        Ok(())
+        let limits = Limits::default();
+        let values = plan.row_values();
+        let max_rows = limits.max_rows(values);
+        let budget = human_bytes(limits.memory);
+        if let Method::Ode45(o) = method {
+            if o.refine > max_rows {
+                return Err(self.err(
+                    "solver.refine",
+                    format!("{} output rows per step pass the {max_rows} rows that fit the memory budget of {budget}", o.refine),
+                ));
+            }
+        }
+        let key = match (timing, method) {
+            (Timing::Continuous, Method::Ode45(_)) => return Ok(()),
+            (Timing::Periodic { .. }, _) => "controller.rate_hz",
+            (Timing::Continuous, _) => "solver.dt",
+        };
+        match rows_needed(&plan.reference().boundaries(), timing, method) {
+            Some(r) if r <= max_rows => Ok(()),
+            r => {
+                let rows = r.map_or("too many".to_string(), |r| format!("{r:.3e}"));
+                let bytes = r.map_or("too much".to_string(), |r| {
+                    human_bytes((r as u64).saturating_mul(values as u64 * BYTES_PER_VALUE))
+                });
+                Err(self.err(
+                    key,
+                    format!("{duration} s stores {rows} rows of {values} values, {bytes} with its outputs; the memory budget is {budget} ({max_rows} rows)"),
+                ))
+            }
+        }
     }
 
     fn method(&self, s: &SolverT) -> Result<Method, ScenarioError> {
@@ -580,7 +683,7 @@ impl Validator<'_> {
                 if !(s.abs_tol.is_finite() && s.abs_tol >= 0.0) {
                     return Err(self.err(
                         "solver.abs_tol",
-                        format!("must be a non-negative number, got {}", s.abs_tol),
+                        format!("must be a non-negative number, got {}", num(&s.abs_tol)),
                     ));
                 }
                 if s.refine < 1 {

@@ -120,9 +120,86 @@ pub struct Flight<D, C> {
     pub x0: Vec<f64>,
 }
 
-/// Flies `flight` with `method`. The trajectory's state columns are the model's, its inputs the
-/// values the controller records.
+/// Peak memory a run takes per stored value [bytes]: the trajectory, its CSV text, MAT-file and
+/// figure series together (measured 48–60 on 10^6-row runs of the 1D and the 3D model).
+pub const BYTES_PER_VALUE: u64 = 64;
+
+/// How much one flight may store.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Memory for the trajectory and the outputs made from it [bytes] (default 4 GiB).
+    pub memory: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { memory: 4 << 30 }
+    }
+}
+
+impl Limits {
+    /// The most rows of `values` numbers each (time, state, recorded inputs) a flight may store.
+    pub fn max_rows(&self, values: usize) -> usize {
+        let rows = self.memory / (BYTES_PER_VALUE * values.max(1) as u64);
+        usize::try_from(rows).unwrap_or(usize::MAX)
+    }
+}
+
+/// Rows stored by a flight over `bounds` with `timing` and `method`, where that is known before
+/// it flies: one per tick and the end at a fixed rate, one per step and the end with fixed steps
+/// inside the ODE; `None` for ode45 inside the ODE (its steps are known only once taken).
+pub fn rows_needed(bounds: &[f64], timing: &Timing, method: &Method) -> Option<usize> {
+    let per = match (timing, method.fixed()) {
+        (Timing::Periodic { rate_hz }, _) => 1.0 / rate_hz,
+        (Timing::Continuous, Some((dt, _))) => dt,
+        (Timing::Continuous, None) => return None,
+    };
+    bounds.windows(2).try_fold(1usize, |n, w| {
+        n.checked_add(euler_steps_checked(w[1] - w[0], per)?)
+    })
+}
+
+/// [`euler_steps`], `None` where the count does not fit a `usize`.
+fn euler_steps_checked(d: f64, dt: f64) -> Option<usize> {
+    let r = d / dt;
+    (r.is_finite() && r < usize::MAX as f64 / 2.0).then(|| euler_steps(d, dt))
+}
+
+/// `method` with ode45's steps per call capped so that one call's rows (refine per step and the
+/// first) stay within `rows`, and whether the cap is ours (below the method's own).
+fn capped(method: &Method, rows: usize) -> (Method, bool) {
+    match method {
+        Method::Ode45(o) => {
+            let cap = rows.saturating_sub(1) / o.refine.max(1);
+            let ours = o.max_steps.is_none_or(|m| cap < m);
+            let mut o = o.clone();
+            if ours {
+                o.max_steps = Some(cap);
+            }
+            (Method::Ode45(o), ours)
+        }
+        m => (m.clone(), false),
+    }
+}
+
+/// Flies `flight` with `method` within the default [`Limits`]. The trajectory's state columns
+/// are the model's, its inputs the values the controller records.
 pub fn fly<D, C>(flight: &Flight<D, C>, method: &Method) -> Result<Trajectory, SimError>
+where
+    D: Dynamics,
+    C: Controller<Input = D::Input>,
+{
+    fly_within(flight, method, &Limits::default())
+}
+
+/// Flies `flight` with `method`, storing no more than `limits` allow: a flight whose rows are
+/// known beforehand ([`rows_needed`]) is refused before it starts, an ode45 flight as soon as it
+/// would pass the limit ([`SimError::TooManyRows`]).
+pub fn fly_within<D, C>(
+    flight: &Flight<D, C>,
+    method: &Method,
+    limits: &Limits,
+) -> Result<Trajectory, SimError>
 where
     D: Dynamics,
     C: Controller<Input = D::Input>,
@@ -165,12 +242,27 @@ where
     let mut fixed_total = 0;
     let bounds = reference.boundaries();
     let nseg = bounds.len() - 1;
+    let max_rows = limits.max_rows(1 + n + controller.recorded().len());
+    let too_many = |needed: Option<usize>| SimError::TooManyRows {
+        needed,
+        limit: max_rows,
+        memory: limits.memory,
+    };
+    // Fixed steps inside the ODE and every fixed-rate flight: the rows are known now.
+    if !matches!((timing, method.fixed()), (Timing::Continuous, None)) {
+        match rows_needed(&bounds, timing, method) {
+            Some(r) if r <= max_rows => {}
+            r => return Err(too_many(r)),
+        }
+    }
+    // ode45 at a fixed rate: one tick's solution is transient, but no larger than the limit.
+    let (tick_method, _) = capped(method, max_rows);
     for seg in 0..nseg {
         let (start, end) = (bounds[seg], bounds[seg + 1]);
-        let fail = |source| SimError::Solver {
+        let fail = |cause| SimError::Solver {
             segment: seg + 1,
             mode: controller.describe(seg, &reference.target(seg, start)),
-            source,
+            cause,
         };
         // The row of `obs`, whose command was `u`.
         let push = |traj: &mut Trajectory, obs: &Observation<'_>, u: &D::Input| {
@@ -192,6 +284,8 @@ where
                         c.apply(y, dy);
                     }
                 };
+                let remaining = max_rows.saturating_sub(traj.len()) + 1;
+                let (seg_method, ours) = capped(method, remaining);
                 let pieces = integrate(
                     &sys,
                     &free,
@@ -199,17 +293,23 @@ where
                     start,
                     end,
                     &s,
-                    method,
+                    &seg_method,
                     &mut fixed_total,
                     &project,
                 )
-                .map_err(fail)?;
+                .map_err(|e| match e {
+                    OdeError::TooManySteps { .. } if ours => too_many(None),
+                    e => fail(e),
+                })?;
                 join(&mut traj, &pieces, |traj, t, y| {
                     let obs = observe(reference, seg, n, t, y);
                     let u = controller.command(&obs, &mut rate);
                     push(traj, &obs, &u);
                 });
                 pieces.end_state(contact, &mut s);
+                if traj.len() > max_rows {
+                    return Err(too_many(Some(traj.len())));
+                }
             }
             Timing::Periodic { rate_hz } => {
                 let ticks = euler_steps(end - start, 1.0 / rate_hz);
@@ -260,7 +360,7 @@ where
                             t,
                             t1,
                             x,
-                            method,
+                            &tick_method,
                             &mut fixed_total,
                             &project,
                         )
@@ -293,7 +393,8 @@ pub enum SimError {
     Mission(#[from] MissionError),
     /// The fixed step (forward Euler, RK4) is not a positive finite number.
     #[error(
-        "the fixed step (forward Euler, RK4) must be a positive finite number of seconds, got {0}"
+        "the fixed step (forward Euler, RK4) must be a positive finite number of seconds, got {}",
+        crate::display::num(.0)
     )]
     EulerStep(f64),
     /// The initial state has the wrong length.
@@ -317,21 +418,43 @@ pub enum SimError {
         value: f64,
     },
     /// A controller rate that is not a positive finite number.
-    #[error("controller rate must be a positive finite number of Hz, got {0}")]
+    #[error("controller rate must be a positive finite number of Hz, got {}", crate::display::num(.0))]
     Rate(f64),
+    /// The flight would store more rows than its memory budget allows ([`Limits`]).
+    #[error("the flight would store {} rows; {limit} fit its budget of {} for the trajectory and its outputs: shorten it, lower the controller rate or the output refinement, or take longer steps", needed.map_or_else(|| format!("more than {limit}"), |n| n.to_string()), human_bytes(*memory))]
+    TooManyRows {
+        /// Rows it needs, where counted (`None`: more than the limit).
+        needed: Option<usize>,
+        /// The most it may store.
+        limit: usize,
+        /// The memory budget [bytes].
+        memory: u64,
+    },
     /// The ground is on, but the model has no height for it to act on.
     #[error("the ground is on, but the model has no height for it to act on (Dynamics::contact)")]
     NoContact,
     /// The solver failed in a segment.
-    #[error("segment {segment} ({mode}): {source}")]
+    #[error("segment {segment} ({mode}): {cause}")]
     Solver {
         /// Segment index (from 1).
         segment: usize,
         /// The segment's mode.
         mode: String,
         /// The solver's error.
-        source: OdeError,
+        cause: OdeError,
     },
+}
+
+/// `bytes` as "4 GiB", "512 MiB".
+pub fn human_bytes(bytes: u64) -> String {
+    const GIB: u64 = 1 << 30;
+    if bytes >= GIB && bytes % GIB == 0 {
+        format!("{} GiB", bytes / GIB)
+    } else if bytes >= GIB {
+        format!("{:.1} GiB", bytes as f64 / GIB as f64)
+    } else {
+        format!("{:.0} MiB", bytes as f64 / (1u64 << 20) as f64)
+    }
 }
 
 /// Checks an initial state against the model's columns: its length, and that it is finite.
