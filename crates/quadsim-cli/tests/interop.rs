@@ -430,3 +430,83 @@ print("ok")
     assert!(o.status.success(), "{}", show(&o));
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok"));
 }
+
+/// A scenario name outside Unicode's Basic Multilingual Plane (issue 10, item 9): the run's
+/// MAT-file loads in scipy with its default arguments, and `params.name` is the name exactly
+/// (an emoji, a BMP letter and ASCII, so each of the writer's text encodings is in the file).
+#[test]
+fn scipy_reads_a_name_outside_the_bmp_back_exactly() {
+    if let Err(why) = scipy_available() {
+        assert!(!in_ci(), "CI must run this test: {why}");
+        println!("skipping: {why}");
+        return;
+    }
+    let root = TempDir::new("emoji");
+    let name = "🚁 hover ö 𝄞";
+    let example =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/altitude_pid_1d.toml");
+    let text = fs::read_to_string(&example).unwrap();
+    let text = text.replace("name = \"altitude_pid_1d\"", &format!("name = \"{name}\""));
+    assert!(text.contains(name), "the example's name line moved");
+    // The figures (SVG only, to keep the test short) carry the name in their titles too.
+    let text = format!("{text}\n[output]\nformats = [\"svg\"]\n");
+    let scenario = root.0.join("emoji.toml");
+    fs::write(&scenario, text).unwrap();
+    let out = root.0.join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .args(["run", scenario.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    let script = r#"
+import sys, scipy.io
+want = sys.argv[2]
+m = scipy.io.loadmat(sys.argv[1])
+got = str(m["params"][0, 0]["name"][0])
+assert got == want, (got, want)
+assert str(m["params"][0, 0]["model"][0]) == "1D", m["params"]
+print("ok", ascii(got))
+"#;
+    let mat = out.join(format!("{name}.mat"));
+    assert!(mat.is_file(), "no {}", mat.display());
+    let o = Command::new("python3")
+        .args(["-c", script])
+        .arg(&mat)
+        .arg(name)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok"));
+    // Octave, where it is installed (CI does not install it): `load` gives the name's UTF-8
+    // bytes exactly, with no warning.
+    let Some(octave) = find_octave() else {
+        println!("Octave part skipped: neither octave-cli nor octave is on PATH");
+        return;
+    };
+    let bytes: Vec<String> = name.bytes().map(|b| b.to_string()).collect();
+    let script = root.0.join("emoji_check.m");
+    fs::write(
+        &script,
+        format!(
+            "lastwarn('');\nload({});\nwant = [{}];\n\
+             if ~isequal(double(params.name), want) || ~isempty(lastwarn())\n\
+             printf('FAIL name bytes %s, warning \"%s\"\\n', mat2str(double(params.name)), lastwarn()); exit(1);\n\
+             end\nprintf('ok\\n');\n",
+            octave_str(&mat.to_string_lossy()),
+            bytes.join(" ")
+        ),
+    )
+    .unwrap();
+    let o = Command::new(&octave)
+        .args(["--norc", "--quiet", "--no-window-system"])
+        .arg(&script)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&o.stdout).starts_with("ok"),
+        "Octave: {}",
+        show(&o)
+    );
+}

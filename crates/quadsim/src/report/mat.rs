@@ -107,6 +107,7 @@ impl DataFormat for TrajectoryMat {
 const MI_INT8: u32 = 1;
 const MI_UINT16: u32 = 4;
 const MI_UTF16: u32 = 17;
+const MI_UTF32: u32 = 18;
 const MI_INT32: u32 = 5;
 const MI_UINT32: u32 = 6;
 const MI_DOUBLE: u32 = 9;
@@ -389,6 +390,33 @@ fn write_element(out: &mut Vec<u8>, ty: u32, payload: &[u8]) {
     }
 }
 
+/// How a character array's text is stored: the data type and the number of elements (the
+/// array's second dimension).
+///
+/// - ASCII: miUINT16, one element per character, as MATLAB writes it.
+/// - Other text inside the Basic Multilingual Plane: miUTF16, which says how to decode it:
+///   `scipy.io.loadmat` decodes miUINT16 with the system codec (UTF-8 by default) and would
+///   garble "ö" (found by the interop test); scipy and Octave both read miUTF16 right. Each
+///   character is one UTF-16 code unit, so the count is the same either way.
+/// - Text with a character outside the BMP (an emoji): miUTF32, one element per code point.
+///   The readers disagree on what a dimension counts once a character takes two UTF-16 code
+///   units: `scipy.io.loadmat` decodes the data and then shapes the array to the dimensions in
+///   code points (UTF-16 code units as dimensions give "buffer is too small for requested
+///   array"), and Octave reads as many elements of the data type as the dimensions say, then
+///   converts them to UTF-8 (miUTF16 with dimensions in code points would cut the text short).
+///   miUTF32 with dimensions in code points is the one layout both read back exactly
+///   (`crates/quadsim-cli/tests/interop.rs`). MATLAB keeps text as UTF-16 code units; how it
+///   loads such an array is not tested here.
+fn text_encoding(s: &str) -> (u32, usize) {
+    if s.is_ascii() {
+        (MI_UINT16, s.len())
+    } else if s.chars().all(|c| u32::from(c) <= 0xFFFF) {
+        (MI_UTF16, s.chars().count())
+    } else {
+        (MI_UTF32, s.chars().count())
+    }
+}
+
 /// Writes a variable (or struct field, with an empty name) as an `miMATRIX` element.
 fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), MatError> {
     // Tag with a size placeholder, filled in at the end.
@@ -407,7 +435,7 @@ fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), M
             }
             (MX_DOUBLE_CLASS, [*rows, *cols])
         }
-        MatValue::Char(s) => (MX_CHAR_CLASS, [1, s.encode_utf16().count()]),
+        MatValue::Char(s) => (MX_CHAR_CLASS, [1, text_encoding(s).1]),
         MatValue::Struct(_) => (MX_STRUCT_CLASS, [1, 1]),
     };
     // Array flags: class in the low byte, no complex/global/logical flags; nzmax 0.
@@ -433,12 +461,12 @@ fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), M
             write_element(out, MI_DOUBLE, &bytes);
         }
         MatValue::Char(s) => {
-            // UTF-16 code units. ASCII text goes as miUINT16, as MATLAB writes it; other text as
-            // miUTF16, which says how to decode it: scipy.io.loadmat decodes miUINT16 with
-            // the system codec (UTF-8 by default) and would garble "ö" (found by the interop
-            // test), while scipy and Octave both read miUTF16 right.
-            let bytes: Vec<u8> = s.encode_utf16().flat_map(|u| u.to_le_bytes()).collect();
-            let ty = if s.is_ascii() { MI_UINT16 } else { MI_UTF16 };
+            let (ty, _) = text_encoding(s);
+            let bytes: Vec<u8> = if ty == MI_UTF32 {
+                s.chars().flat_map(|c| u32::from(c).to_le_bytes()).collect()
+            } else {
+                s.encode_utf16().flat_map(|u| u.to_le_bytes()).collect()
+            };
             write_element(out, ty, &bytes);
         }
         MatValue::Struct(fields) => {
@@ -512,6 +540,38 @@ mod tests {
             assert_eq!(u32_at(&b, 180) as usize, 2 * text.chars().count());
             assert_eq!(u32_at(&b, 164) as usize, text.chars().count(), "dims 1×n");
         }
+    }
+
+    #[test]
+    fn text_outside_the_bmp_is_utf32_one_element_per_code_point() {
+        // "a🚁b": U+1F681 is outside the Basic Multilingual Plane (two UTF-16 code units).
+        let mut m = MatFile::new("");
+        m.push("s", MatValue::text("a🚁b"));
+        let b = m.to_bytes().unwrap();
+        // dims 1×3: one element per character, which is what scipy.io.loadmat (and Octave's
+        // miUTF32 reader) build the array from; 1×4 (UTF-16 code units) makes loadmat fail
+        // with "buffer is too small for requested array".
+        assert_eq!(u32_at(&b, 152), MI_INT32);
+        assert_eq!((u32_at(&b, 160), u32_at(&b, 164)), (1, 3), "dims");
+        // data: miUTF32, 12 bytes, the code points little-endian, padded to 16.
+        assert_eq!(u32_at(&b, 176), MI_UTF32);
+        assert_eq!(u32_at(&b, 180), 12);
+        assert_eq!(
+            [u32_at(&b, 184), u32_at(&b, 188), u32_at(&b, 192)],
+            [u32::from('a'), 0x1F681, u32::from('b')]
+        );
+        assert_eq!(&b[196..200], &[0, 0, 0, 0]);
+        assert_eq!(b.len(), 200);
+        // The element's size is what follows its tag.
+        assert_eq!(u32_at(&b, 132) as usize, b.len() - 136);
+        // One such character in a struct field: the field's element is sized the same way.
+        let mut m = MatFile::new("");
+        m.push(
+            "p",
+            MatValue::Struct(vec![("name".into(), MatValue::text("🚁"))]),
+        );
+        let b = m.to_bytes().unwrap();
+        assert_eq!(u32_at(&b, 132) as usize, b.len() - 136);
     }
 
     #[test]
