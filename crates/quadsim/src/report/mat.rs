@@ -179,7 +179,7 @@ pub enum MatError {
     #[error("'{0}' is not a valid MATLAB name (a letter, then letters, digits or '_', at most 63 characters)")]
     Name(String),
     /// A matrix whose data length is not rows·cols.
-    #[error("variable '{name}': {rows}×{cols} matrix needs {} values, got {len}", rows * cols)]
+    #[error("variable '{name}': {rows}×{cols} matrix needs {} values, got {len}", *rows as u128 * *cols as u128)]
     Shape {
         /// Variable or field name.
         name: String,
@@ -326,7 +326,10 @@ impl MatFile {
             use std::io::Write;
             w.write_all(&small)?;
             w.write_all(&head)?;
-            let mut values = Vec::with_capacity(rows);
+            // One column's buffer, grown by the first column and reused: nothing is reserved
+            // before a column arrives (an empty matrix may have i32::MAX rows; `column` may
+            // fail at once). Found by the `mat` fuzzer (fuzz/README.md).
+            let mut values = Vec::new();
             for j in 0..cols {
                 values.clear();
                 column(j, &mut values)?;
@@ -425,7 +428,7 @@ fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), M
     out.extend_from_slice(&0u32.to_le_bytes());
     let (class, dims): (u32, [usize; 2]) = match value {
         MatValue::Double { rows, cols, data } => {
-            if rows * cols != data.len() {
+            if rows.checked_mul(*cols) != Some(data.len()) {
                 return Err(MatError::Shape {
                     name: name.to_string(),
                     rows: *rows,
@@ -572,6 +575,39 @@ mod tests {
         );
         let b = m.to_bytes().unwrap();
         assert_eq!(u32_at(&b, 132) as usize, b.len() - 136);
+    }
+
+    #[test]
+    fn a_shape_whose_size_overflows_is_refused_not_a_panic() {
+        // Found by the `mat` fuzzer (fuzz/README.md): rows·cols beyond usize made the shape
+        // check, and the error's message, overflow ("attempt to multiply with overflow").
+        let (rows, cols) = (18374686479671623680, 2544566850568);
+        let mut m = MatFile::new("");
+        m.push(
+            "J",
+            MatValue::Double {
+                rows,
+                cols,
+                data: vec![],
+            },
+        );
+        let e = m.to_bytes().unwrap_err();
+        assert_eq!(
+            e,
+            MatError::Shape {
+                name: "J".into(),
+                rows,
+                cols,
+                len: 0
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "variable 'J': {rows}×{cols} matrix needs {} values, got 0",
+                rows as u128 * cols as u128
+            )
+        );
     }
 
     #[test]
