@@ -1,10 +1,11 @@
 //! The `quadsim` command line: parses arguments, calls the library, prints. No physics here.
-//! Sweeps ([`sweep`]: their specification, metrics, summaries and merge) live here too, with
-//! the thread pool and the progress bar.
+//! Sweeps ([`quadsim_cli::sweep`]: their specification, metrics, summaries and merge, with the
+//! thread pool and the progress bar) are this crate's library target, so that tests and fuzz
+//! targets can call them.
 //!
 //! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage.
 
-mod sweep;
+use quadsim_cli::sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
