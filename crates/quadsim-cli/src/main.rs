@@ -73,21 +73,22 @@ struct SweepArgs {
     /// The scenario file with a [sweep] table.
     #[arg(required = true)]
     file: Option<PathBuf>,
-    /// Number of samples (default: sweep.samples in the file).
-    #[arg(long)]
-    samples: Option<usize>,
+    /// Number of samples, 1 to 10^9 (default: sweep.samples in the file).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sweep::MAX_SAMPLES as u64))]
+    samples: Option<u64>,
     /// Random seed (default: sweep.seed in the file).
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    jobs: Option<usize>,
+    /// Worker threads, 1 to 1024 (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sweep::MAX_JOBS as u64))]
+    jobs: Option<u64>,
     /// Also write the whole trajectories of the first K samples.
     #[arg(long, default_value_t = 0)]
     keep: usize,
-    /// Run only the K-th of N deterministic slices of the samples (for a job array).
-    #[arg(long, value_name = "K/N")]
-    shard: Option<String>,
+    /// Run only the K-th of N deterministic slices of the samples (for a job array;
+    /// 1 ≤ K ≤ N ≤ 10^9).
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
     /// Output folder (default quadsim-out/NAME-sweep).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -290,20 +291,6 @@ fn sweep(args: SweepArgs) -> Result<()> {
         ..
     } = args;
     let file = file.context("give the scenario file to sweep")?;
-    let shard = match shard {
-        None => None,
-        Some(s) => {
-            let (k, n) = s.split_once('/').context("--shard takes K/N, e.g. 3/10")?;
-            Some((
-                k.trim()
-                    .parse::<usize>()
-                    .context("--shard: K is not a number")?,
-                n.trim()
-                    .parse::<usize>()
-                    .context("--shard: N is not a number")?,
-            ))
-        }
-    };
     let stem = file
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -313,9 +300,9 @@ fn sweep(args: SweepArgs) -> Result<()> {
     let report = sweep::run_sweep(
         &file,
         &sweep::SweepOptions {
-            samples,
+            samples: samples.map(|n| n as usize),
             seed,
-            jobs,
+            jobs: jobs.map(|n| n as usize),
             keep,
             out_dir,
             progress: std::io::stderr().is_terminal(),
@@ -323,6 +310,24 @@ fn sweep(args: SweepArgs) -> Result<()> {
         },
     )?;
     let secs = started.elapsed().as_secs_f64();
+    if report.failed > 0 {
+        let reasons: Vec<String> = report
+            .failures
+            .iter()
+            .map(|(i, why)| format!("sample {i}: {why}"))
+            .collect();
+        eprintln!(
+            "quadsim sweep: {} of {} samples failed (their metrics are NaN, crashed 1); {}{}",
+            report.failed,
+            report.samples,
+            if reasons.len() > 1 {
+                "first reasons: "
+            } else {
+                ""
+            },
+            reasons.join("; ")
+        );
+    }
     println!(
         "quadsim sweep: {} samples in {secs:.2} s ({:.0} samples/s), {} crashed",
         report.samples,
@@ -344,6 +349,26 @@ fn sweep(args: SweepArgs) -> Result<()> {
         println!("  {}", f.display());
     }
     Ok(())
+}
+
+/// `--shard K/N`: 1 ≤ K ≤ N ≤ 10^9 (a usage error otherwise).
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("takes K/N (e.g. 3/10), got '{s}'"))?;
+    let num = |v: &str, what: &str| {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{what} is not a whole number in '{s}'"))
+    };
+    let (k, n) = (num(k, "K")?, num(n, "N")?);
+    if !(1..=sweep::MAX_SAMPLES).contains(&n) || !(1..=n).contains(&k) {
+        return Err(format!(
+            "needs 1 ≤ K ≤ N ≤ {}, got {k}/{n}",
+            sweep::MAX_SAMPLES
+        ));
+    }
+    Ok((k, n))
 }
 
 fn vehicles() {

@@ -234,9 +234,10 @@ fn shards_merge_into_the_unsharded_summary() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
-    // A bad shard spec is an error.
+    // A bad shard spec is an error: a usage error, exit 2 like clap's own (issue 10, item 11;
+    // it was 1).
     let o = quadsim(&["sweep", &f, "--shard", "5/4"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
 }
 
 /// 3D flights fly in SIMD lanes unless their trajectories are kept; the summary must not

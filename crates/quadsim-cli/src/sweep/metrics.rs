@@ -40,14 +40,14 @@ fn position(kind: ModelKind, x: &[f64]) -> [f64; 3] {
     }
 }
 
-/// The metrics of a flight.
-pub fn metrics(s: &Scenario, tr: &Trajectory) -> Metrics {
+/// The metrics of a flight, or why it has none ([`MetricsAcc::result`]).
+pub fn metrics(s: &Scenario, tr: &Trajectory) -> Result<Metrics, &'static str> {
     let mut acc = MetricsAcc::new(s);
     let k = tr.input_columns.len();
     for i in 0..tr.len() {
         acc.push(tr.t[i], tr.row(i), &tr.u[i * k..(i + 1) * k]);
     }
-    acc.finish()
+    acc.result()
 }
 
 /// The metrics of a flight, accumulated row by row (the rows of its trajectory, in time
@@ -155,12 +155,22 @@ impl<'a> MetricsAcc<'a> {
         self.rows += 1;
     }
 
-    /// The metrics of the rows pushed.
+    /// The metrics of the rows pushed ([`Metrics::failed`] where [`MetricsAcc::result`] says
+    /// why there are none).
+    #[cfg(test)]
     pub fn finish(&self) -> Metrics {
+        self.result().unwrap_or_else(|_| Metrics::failed())
+    }
+
+    /// The metrics of the rows pushed, or why there are none: no rows, or a non-finite state.
+    pub fn result(&self) -> Result<Metrics, &'static str> {
         let s = self.s;
         let nan = f64::NAN;
-        if self.rows == 0 || !self.finite {
-            return Metrics::failed();
+        if self.rows == 0 {
+            return Err("the flight recorded no rows");
+        }
+        if !self.finite {
+            return Err("a state turned non-finite during the flight");
         }
         let closed = s.plan.closed_loop();
         let duration = self.last.0 - self.first_t;
@@ -168,7 +178,7 @@ impl<'a> MetricsAcc<'a> {
             ModelKind::Quad3d => self.lowest_cos.acos().to_degrees(),
             _ => self.tilt,
         };
-        Metrics {
+        Ok(Metrics {
             final_error: if closed {
                 self.last.1.map_or(nan, f64::sqrt)
             } else {
@@ -183,7 +193,7 @@ impl<'a> MetricsAcc<'a> {
             saturation_time: self.sat,
             settling_time: if closed { self.settle } else { nan },
             crashed: tilt > 90.0,
-        }
+        })
     }
 }
 
@@ -243,5 +253,13 @@ mod tests {
         bad.push(1.0, &x, &[hover; 4]);
         let m = bad.finish();
         assert!(m.crashed && m.final_error.is_nan() && m.rms_error.is_nan());
+        assert_eq!(
+            bad.result(),
+            Err("a state turned non-finite during the flight")
+        );
+        assert_eq!(
+            MetricsAcc::new(&s).result(),
+            Err("the flight recorded no rows")
+        );
     }
 }

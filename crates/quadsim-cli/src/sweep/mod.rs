@@ -41,6 +41,10 @@ use rayon::prelude::*;
 use metrics::{metrics, Metrics, MetricsAcc, METRICS};
 use spec::Sweep;
 
+/// What one sample gave: its metrics, the CSV of its trajectory (kept samples), and why it
+/// failed (its metrics are then [`Metrics::failed`]).
+type Outcome = (Metrics, Option<String>, Option<String>);
+
 /// The metrics of samples `first..first + scenarios.len()` (the CSV of the whole trajectory for
 /// samples below `keep`). Closed-loop 3D flights that can share SIMD lanes fly together
 /// (`sim::batch`, bitwise the same rows as one by one); the others, and kept samples, one by
@@ -49,16 +53,22 @@ fn run_samples(
     scenarios: &[Result<Scenario, ScenarioError>],
     first: usize,
     keep: usize,
-) -> Vec<(Metrics, Option<String>)> {
-    let one = |s: &Result<Scenario, ScenarioError>, i: usize| match s {
-        Ok(s) => match s.simulate() {
-            Ok(tr) => (
-                metrics(s, &tr),
-                (i < keep).then(|| quadsim::report::csv::to_csv(&tr)),
-            ),
-            Err(_) => (Metrics::failed(), None),
-        },
-        Err(_) => (Metrics::failed(), None),
+) -> Vec<Outcome> {
+    let one = |s: &Result<Scenario, ScenarioError>, i: usize| -> Outcome {
+        match s {
+            Ok(s) => match s.simulate() {
+                Ok(tr) => match metrics(s, &tr) {
+                    Ok(m) => (
+                        m,
+                        (i < keep).then(|| quadsim::report::csv::to_csv(&tr)),
+                        None,
+                    ),
+                    Err(why) => (Metrics::failed(), None, Some(why.to_string())),
+                },
+                Err(e) => (Metrics::failed(), None, Some(e.to_string())),
+            },
+            Err(e) => (Metrics::failed(), None, Some(e.to_string())),
+        }
     };
     let batch: Option<(Vec<&Scenario>, Vec<quadsim::sim::batch::Flight3d>)> = (first >= keep)
         .then(|| {
@@ -84,7 +94,15 @@ fn run_samples(
                 return accs
                     .iter()
                     .zip(ok)
-                    .map(|(a, ok)| (if ok { a.finish() } else { Metrics::failed() }, None))
+                    .map(|(a, ok)| match (ok, a.result()) {
+                        (true, Ok(m)) => (m, None, None),
+                        (true, Err(why)) => (Metrics::failed(), None, Some(why.to_string())),
+                        (false, _) => (
+                            Metrics::failed(),
+                            None,
+                            Some("a state turned non-finite: the flight stopped".to_string()),
+                        ),
+                    })
                     .collect();
             }
         }
@@ -94,6 +112,26 @@ fn run_samples(
         .enumerate()
         .map(|(k, s)| one(s, first + k))
         .collect()
+}
+
+/// The most samples a sweep runs (`--samples`, `sweep.samples`, the grids' product).
+pub const MAX_SAMPLES: usize = 1_000_000_000;
+
+/// The most worker threads a sweep starts (`--jobs`).
+pub const MAX_JOBS: usize = 1024;
+
+/// How many distinct failure reasons a [`SweepReport`] keeps.
+const REASONS: usize = 3;
+
+/// Samples `first..last` of shard `k` of `n` (1-based) of `samples`: the contiguous slice
+/// `(k − 1)·samples/n .. k·samples/n`, computed without overflow for any `u64` values
+/// (`None` unless 1 ≤ k ≤ n).
+pub fn shard_slice(samples: u64, k: u64, n: u64) -> Option<(u64, u64)> {
+    if !(1..=n).contains(&k) {
+        return None;
+    }
+    let at = |j: u64| (u128::from(j) * u128::from(samples) / u128::from(n)) as u64;
+    Some((at(k - 1), at(k)))
 }
 
 /// How to run a sweep.
@@ -139,8 +177,14 @@ pub struct Aggregate {
 pub struct SweepReport {
     /// Samples run.
     pub samples: usize,
-    /// Samples that crashed.
+    /// Samples that crashed (the failed ones included).
     pub crashed: usize,
+    /// Samples that failed (their scenario was refused, their flight stopped): metrics NaN,
+    /// crashed 1.
+    pub failed: usize,
+    /// The first few distinct reasons of failures, in sample order, each with the first
+    /// sample that gave it.
+    pub failures: Vec<(usize, String)>,
     /// Per-metric statistics (the numeric metrics).
     pub aggregates: Vec<Aggregate>,
     /// Files written.
@@ -152,22 +196,28 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     let sweep = Sweep::load(path)?;
     let samples = opts.samples.unwrap_or(sweep.samples);
     let seed = opts.seed.unwrap_or(sweep.seed);
-    anyhow::ensure!(samples >= 1, "--samples must be at least 1");
+    anyhow::ensure!(
+        (1..=MAX_SAMPLES).contains(&samples),
+        "--samples must be 1 to {MAX_SAMPLES}, got {samples}"
+    );
     let (first, last) = match opts.shard {
         None => (0, samples),
         Some((k, n)) => {
-            anyhow::ensure!(
-                n >= 1 && (1..=n).contains(&k),
-                "--shard K/N needs 1 ≤ K ≤ N, got {k}/{n}"
-            );
-            ((k - 1) * samples / n, k * samples / n)
+            let slice = shard_slice(samples as u64, k as u64, n as u64);
+            let (a, b) =
+                slice.with_context(|| format!("--shard K/N needs 1 ≤ K ≤ N, got {k}/{n}"))?;
+            (a as usize, b as usize)
         }
     };
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(j) = opts.jobs {
-            anyhow::ensure!(j >= 1, "--jobs must be at least 1");
-            b = b.num_threads(j);
+            anyhow::ensure!(
+                (1..=MAX_JOBS).contains(&j),
+                "--jobs must be 1 to {MAX_JOBS}, got {j}"
+            );
+            // No more threads than groups of samples to give them.
+            b = b.num_threads(j.min((last - first).div_ceil(64)).max(1));
         }
         b.build()?
     };
@@ -208,6 +258,8 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     };
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 5];
     let mut crashed = 0;
+    let mut failed = 0;
+    let mut failures: Vec<(usize, String)> = Vec::new();
     let mut files = Vec::new();
     let batch = 1024;
     let mut start = first;
@@ -215,7 +267,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         let end = (start + batch).min(last);
         // Groups of 64 samples: enough for whole groups of SIMD lanes, small enough to
         // spread over the threads and to move the progress bar.
-        let rows: Vec<(Vec<f64>, Metrics, Option<String>)> = pool.install(|| {
+        let rows: Vec<(Vec<f64>, Outcome)> = pool.install(|| {
             (start..end)
                 .step_by(64)
                 .collect::<Vec<_>>()
@@ -227,14 +279,11 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
                     let scenarios: Vec<_> = values.iter().map(|v| sweep.scenario(v)).collect();
                     let out = run_samples(&scenarios, g, opts.keep);
                     bar.inc(ids.len() as u64);
-                    values
-                        .into_iter()
-                        .zip(out)
-                        .map(|(v, (m, keep))| (v, m, keep))
+                    values.into_iter().zip(out)
                 })
                 .collect()
         });
-        for (k, (values, m, keep)) in rows.into_iter().enumerate() {
+        for (k, (values, (m, keep, failure))) in rows.into_iter().enumerate() {
             let i = start + k;
             let mut line = format!("{i}");
             for v in &values {
@@ -258,6 +307,12 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
                 }
             }
             crashed += usize::from(m.crashed);
+            if let Some(why) = failure {
+                failed += 1;
+                if failures.len() < REASONS && failures.iter().all(|(_, w)| *w != why) {
+                    failures.push((i, why));
+                }
+            }
             if let Some(csv) = keep {
                 let p = opts.out_dir.join(format!("{name}_sample{i}.csv"));
                 quadsim::report::write_atomic(&p, csv.as_bytes())?;
@@ -314,6 +369,8 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     Ok(SweepReport {
         samples: last - first,
         crashed,
+        failed,
+        failures,
         aggregates,
         files,
     })
