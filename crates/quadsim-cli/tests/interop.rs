@@ -387,7 +387,8 @@ print("ok", rows, "rows")
 }
 
 /// A sweep's summary MAT-file (its matrix streamed column by column) as scipy reads it: the
-/// CSV's numbers bit for bit, its header as `columns`, and the seed.
+/// CSV's numbers bit for bit (its comment lines, the provenance line and the trailer, skipped),
+/// its header as `columns`, and the seed.
 #[test]
 fn scipy_reads_a_sweep_summary() {
     if let Err(why) = scipy_available() {
@@ -409,8 +410,12 @@ fn scipy_reads_a_sweep_summary() {
 import sys, numpy as np, scipy.io
 m = scipy.io.loadmat(sys.argv[1])
 s = m["summary"]
-header = open(sys.argv[2]).readline().strip()
-csv = np.loadtxt(sys.argv[2], delimiter=",", skiprows=1)
+lines = open(sys.argv[2]).read().splitlines()
+# The provenance line and the trailer are comments: skipped.
+assert lines[0].startswith('# quadsim sweep v1: ') and lines[-1].startswith('# end: rows=53 '), (lines[0], lines[-1])
+data = [l for l in lines if not l.startswith('#')]
+header = data[0]
+csv = np.loadtxt(data[1:], delimiter=",")
 assert s.dtype == np.float64 and s.shape == csv.shape == (53, len(header.split(","))), (s.shape, csv.shape)
 assert np.array_equal(s.view(np.uint64), csv.view(np.uint64)), "bits differ"
 assert str(m["columns"][0]) == header, m["columns"]

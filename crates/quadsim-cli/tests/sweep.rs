@@ -47,7 +47,9 @@ fn write(dir: &TempDir, name: &str, sweep: &str) -> String {
 
 fn summary(dir: &std::path::Path, stem: &str) -> Vec<Vec<f64>> {
     let text = fs::read_to_string(dir.join(format!("{stem}_summary.csv"))).unwrap();
+    // Comment lines (the provenance line, the trailer) are not rows.
     text.lines()
+        .filter(|l| !l.starts_with('#'))
         .skip(1)
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect()

@@ -29,6 +29,7 @@
 
 mod metrics;
 mod spec;
+pub mod summary;
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -40,6 +41,8 @@ use rayon::prelude::*;
 
 use metrics::{metrics, Metrics, MetricsAcc, METRICS};
 use spec::Sweep;
+pub use summary::merge;
+use summary::{Provenance, SummaryWriter};
 
 /// What one sample gave: its metrics, the CSV of its trajectory (kept samples), and why it
 /// failed (its metrics are then [`Metrics::failed`]).
@@ -233,16 +236,18 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     let summary_path = opts.out_dir.join(format!("{stem}.csv"));
     // The summary is written to a temporary file and committed last, after its MAT-file and
     // figure were made from it: a summary under its final name means the sweep finished.
-    let mut out = quadsim::report::AtomicFile::create(&summary_path)?;
+    let file = quadsim::report::AtomicFile::create(&summary_path)?;
     let cannot = || format!("cannot write {}", summary_path.display());
-    let mut header = String::from("sample");
-    for v in &sweep.vary {
-        let _ = write!(header, ",{}", v.key);
-    }
-    for m in METRICS {
-        let _ = write!(header, ",{m}");
-    }
-    writeln!(out, "{header}").with_context(cannot)?;
+    let (k, n) = opts.shard.unwrap_or((1, 1));
+    let provenance = Provenance {
+        scenario: sweep.hash,
+        seed,
+        samples: samples as u64,
+        shard: (k as u64, n as u64),
+        partial: None,
+    };
+    let header = summary::header(sweep.vary.iter().map(|v| &v.key));
+    let mut out = SummaryWriter::new(file, &provenance, &header).with_context(cannot)?;
 
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new((last - first) as u64);
@@ -300,7 +305,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
                 let _ = write!(line, ",{v}");
             }
             let _ = write!(line, ",{}", u8::from(m.crashed));
-            writeln!(out, "{line}").with_context(cannot)?;
+            out.row(&line).with_context(cannot)?;
             for (c, v) in columns.iter_mut().zip(nums) {
                 if v.is_finite() {
                     c.push(v);
@@ -322,6 +327,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         start = end;
     }
     bar.finish_and_clear();
+    let mut out = out.finish().with_context(cannot)?;
     out.flush().with_context(cannot)?;
     let mat_path = opts.out_dir.join(format!("{stem}.mat"));
     write_summary_mat(out.temp_path(), &mat_path, seed)?;
@@ -377,12 +383,16 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
 }
 
 /// The summary CSV as a MAT-file: `columns` (the CSV header), `seed` and `summary` (samples ×
-/// columns, doubles). The matrix is streamed a column at a time, one pass over the CSV per
-/// column: memory is one column, not the whole summary.
+/// columns, doubles). Comment lines (`#`: the provenance line, the trailer) are skipped. The
+/// matrix is streamed a column at a time, one pass over the CSV per column: memory is one
+/// column, not the whole summary.
 fn write_summary_mat(csv: &Path, mat: &Path, seed: u64) -> Result<(), anyhow::Error> {
     use std::io::BufRead;
-    let lines =
-        || -> std::io::Result<_> { Ok(std::io::BufReader::new(std::fs::File::open(csv)?).lines()) };
+    let lines = || -> std::io::Result<_> {
+        Ok(std::io::BufReader::new(std::fs::File::open(csv)?)
+            .lines()
+            .filter(|l| !l.as_ref().is_ok_and(|l| l.starts_with('#'))))
+    };
     let mut first = lines()?;
     let header = first.next().transpose()?.unwrap_or_default();
     let cols = header.split(',').count();
@@ -457,50 +467,4 @@ fn metrics_figure(name: &str, columns: &[Vec<f64>]) -> quadsim::report::figure::
         path3d: None,
         height: 140 + 300 * n,
     }
-}
-
-/// Merges shard summaries into one, as the unsharded run would have written it: same header,
-/// rows in sample order, every sample exactly once.
-pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, anyhow::Error> {
-    anyhow::ensure!(!inputs.is_empty(), "give the shard summaries to merge");
-    let mut header: Option<String> = None;
-    let mut rows: Vec<(usize, String)> = Vec::new();
-    for p in inputs {
-        let text = std::fs::read_to_string(p)
-            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))?;
-        let mut lines = text.lines();
-        let h = lines.next().unwrap_or_default().to_string();
-        match &header {
-            None => header = Some(h),
-            Some(h0) => anyhow::ensure!(
-                *h0 == h,
-                "{}: its columns differ from the first shard's",
-                p.display()
-            ),
-        }
-        for l in lines {
-            let i: usize = l
-                .split(',')
-                .next()
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| anyhow::anyhow!("{}: a row without a sample number", p.display()))?;
-            rows.push((i, l.to_string()));
-        }
-    }
-    rows.sort_by_key(|r| r.0);
-    for (k, r) in rows.iter().enumerate() {
-        anyhow::ensure!(
-            r.0 == k,
-            "sample {k} is missing or repeated in the shards (found sample {})",
-            r.0
-        );
-    }
-    let mut text = header.unwrap_or_default();
-    text.push('\n');
-    for (_, l) in &rows {
-        text.push_str(l);
-        text.push('\n');
-    }
-    quadsim::report::write_atomic(out, text.as_bytes())?;
-    Ok(rows.len())
 }

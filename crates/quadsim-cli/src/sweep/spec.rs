@@ -86,6 +86,8 @@ pub struct Sweep {
     path: PathBuf,
     text: String,
     base: toml::Table,
+    /// FNV-1a 64 of the file's bytes: the scenario's identity in a summary's provenance line.
+    pub hash: u64,
     /// Default sample count.
     pub samples: usize,
     /// Default seed.
@@ -125,6 +127,7 @@ impl Sweep {
     pub fn load(path: &Path) -> Result<Sweep, ScenarioError> {
         let bytes =
             std::fs::read(path).map_err(|e| err(path, None, None, format!("cannot read: {e}")))?;
+        let hash = super::summary::fnv1a64(&bytes);
         let text = String::from_utf8(bytes).map_err(|_| err(path, None, None, "not UTF-8 text"))?;
         // Validate the base scenario first: its errors carry line numbers.
         parse(&text, path)?;
@@ -310,6 +313,7 @@ impl Sweep {
             path: path.to_path_buf(),
             text,
             base,
+            hash,
             samples,
             seed,
             vary,
