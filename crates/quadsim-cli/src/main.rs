@@ -3,7 +3,8 @@
 //! thread pool and the progress bar) are this crate's library target, so that tests and fuzz
 //! targets can call them.
 //!
-//! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage.
+//! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage, 130
+//! a sweep stopped by a signal (SIGINT, SIGTERM, SIGHUP).
 
 use quadsim_cli::sweep;
 
@@ -92,6 +93,11 @@ struct SweepArgs {
     /// Output folder (default quadsim-out/NAME-sweep).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Continue an interrupted sweep from its partial summary (NAME_summary.partial.csv in
+    /// the output folder; same file, seed, samples and shard), to the result an uninterrupted
+    /// run gives, byte for byte.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -271,8 +277,20 @@ fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
 
 fn sweep(args: SweepArgs) -> Result<()> {
     use std::io::IsTerminal;
+    // SIGINT, SIGTERM and SIGHUP stop a sweep between groups of samples (a merge between
+    // rows): it removes its temporary files, writes what it has done as a partial summary and
+    // exits with 130. A second signal ends the process at once.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || {
+        if flag.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(EXIT_INTERRUPTED.into());
+        }
+    })
+    .context("cannot install the signal handler")?;
     if let Some(SweepAction::Merge { out, shards }) = args.action {
-        let n = sweep::merge(&out, &shards)?;
+        let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
+        let n = sweep::merge_until(&out, &shards, &stopped)?;
         println!(
             "quadsim sweep merge: {n} samples from {} shards into {}",
             shards.len(),
@@ -288,6 +306,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
         keep,
         shard,
         out,
+        resume,
         ..
     } = args;
     let file = file.context("give the scenario file to sweep")?;
@@ -307,6 +326,8 @@ fn sweep(args: SweepArgs) -> Result<()> {
             out_dir,
             progress: std::io::stderr().is_terminal(),
             shard,
+            resume,
+            stop: Some(stop),
         },
     )?;
     let secs = started.elapsed().as_secs_f64();
@@ -328,11 +349,20 @@ fn sweep(args: SweepArgs) -> Result<()> {
             reasons.join("; ")
         );
     }
+    let run = report.samples - report.resumed;
     println!(
-        "quadsim sweep: {} samples in {secs:.2} s ({:.0} samples/s), {} crashed",
+        "quadsim sweep: {} samples in {secs:.2} s ({:.0} samples/s), {} crashed{}",
         report.samples,
-        report.samples as f64 / secs,
-        report.crashed
+        run as f64 / secs,
+        report.crashed,
+        if report.resumed > 0 {
+            format!(
+                " ({} from the partial summary, {run} run now)",
+                report.resumed
+            )
+        } else {
+            String::new()
+        }
     );
     println!(
         "{:<22} {:>8} {:>12} {:>12} {:>12} {:>12} {:>12}",
@@ -371,6 +401,10 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((k, n))
 }
 
+/// The exit code of a sweep stopped by a signal (SIGINT, SIGTERM or SIGHUP alike): 128 + 2,
+/// the shell's code for SIGINT.
+const EXIT_INTERRUPTED: u8 = 130;
+
 fn vehicles() {
     for (name, desc) in Vehicle::presets() {
         let v = Vehicle::preset(name).expect("listed presets exist");
@@ -405,6 +439,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<sweep::Interrupted>().is_some() => {
+            eprintln!("quadsim: {e}");
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
         Err(e) => {
             eprintln!("quadsim: error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::from(1)

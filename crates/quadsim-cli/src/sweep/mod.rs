@@ -34,6 +34,8 @@ pub mod summary;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use anyhow::Context as _;
 use quadsim::scenario::{Scenario, ScenarioError};
@@ -41,22 +43,26 @@ use rayon::prelude::*;
 
 use metrics::{metrics, Metrics, MetricsAcc, METRICS};
 use spec::Sweep;
-pub use summary::merge;
+pub use summary::{merge, merge_until};
 use summary::{Provenance, SummaryWriter};
 
 /// What one sample gave: its metrics, the CSV of its trajectory (kept samples), and why it
 /// failed (its metrics are then [`Metrics::failed`]).
 type Outcome = (Metrics, Option<String>, Option<String>);
 
+/// A sample's varied values and what it gave.
+type Row = (Vec<f64>, Outcome);
+
 /// The metrics of samples `first..first + scenarios.len()` (the CSV of the whole trajectory for
 /// samples below `keep`). Closed-loop 3D flights that can share SIMD lanes fly together
 /// (`sim::batch`, bitwise the same rows as one by one); the others, and kept samples, one by
-/// one.
+/// one, `None` as soon as `stop()` says so between two of them.
 fn run_samples(
     scenarios: &[Result<Scenario, ScenarioError>],
     first: usize,
     keep: usize,
-) -> Vec<Outcome> {
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Option<Vec<Outcome>> {
     let one = |s: &Result<Scenario, ScenarioError>, i: usize| -> Outcome {
         match s {
             Ok(s) => match s.simulate() {
@@ -94,26 +100,27 @@ fn run_samples(
                     accs[i].push(t, x, u)
                 })
             {
-                return accs
-                    .iter()
-                    .zip(ok)
-                    .map(|(a, ok)| match (ok, a.result()) {
-                        (true, Ok(m)) => (m, None, None),
-                        (true, Err(why)) => (Metrics::failed(), None, Some(why.to_string())),
-                        (false, _) => (
-                            Metrics::failed(),
-                            None,
-                            Some("a state turned non-finite: the flight stopped".to_string()),
-                        ),
-                    })
-                    .collect();
+                return Some(
+                    accs.iter()
+                        .zip(ok)
+                        .map(|(a, ok)| match (ok, a.result()) {
+                            (true, Ok(m)) => (m, None, None),
+                            (true, Err(why)) => (Metrics::failed(), None, Some(why.to_string())),
+                            (false, _) => (
+                                Metrics::failed(),
+                                None,
+                                Some("a state turned non-finite: the flight stopped".to_string()),
+                            ),
+                        })
+                        .collect(),
+                );
             }
         }
     }
     scenarios
         .iter()
         .enumerate()
-        .map(|(k, s)| one(s, first + k))
+        .map(|(k, s)| (!stop()).then(|| one(s, first + k)))
         .collect()
 }
 
@@ -138,7 +145,7 @@ pub fn shard_slice(samples: u64, k: u64, n: u64) -> Option<(u64, u64)> {
 }
 
 /// How to run a sweep.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SweepOptions {
     /// Samples (default: the file's).
     pub samples: Option<usize>,
@@ -154,7 +161,43 @@ pub struct SweepOptions {
     pub progress: bool,
     /// Run only slice K (1-based) of N contiguous, deterministic slices of the samples.
     pub shard: Option<(usize, usize)>,
+    /// Continue from the partial summary an interrupted run of the same sweep left
+    /// (`STEM.partial.csv`), when there is one.
+    pub resume: bool,
+    /// Set (by a signal handler) to stop the sweep: the workers stop between groups of samples
+    /// and [`run_sweep`] returns an [`Interrupted`] error after writing the partial summary.
+    pub stop: Option<Arc<AtomicBool>>,
 }
+
+/// A sweep stopped by [`SweepOptions::stop`] (a signal): its temporary files are removed, the
+/// samples done so far (a prefix of its slice) are in `partial`, if any were done. A stopped
+/// [`merge_until`] writes nothing (`partial` is `None`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Interrupted {
+    /// The partial summary written (`STEM.partial.csv`), `None` when no sample was done.
+    pub partial: Option<PathBuf>,
+    /// Samples in it.
+    pub rows: usize,
+    /// Samples of the run (its shard's).
+    pub samples: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.partial {
+            Some(p) => write!(
+                f,
+                "interrupted: the first {} of {} samples are in {} (continue with --resume)",
+                self.rows,
+                self.samples,
+                p.display()
+            ),
+            None => write!(f, "interrupted before any sample was done: nothing written"),
+        }
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// Aggregate statistics of one metric.
 #[derive(Debug, Clone, PartialEq)]
@@ -178,15 +221,17 @@ pub struct Aggregate {
 /// What a sweep produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepReport {
-    /// Samples run.
+    /// Samples run (in its shard; a resumed run's include the partial summary's).
     pub samples: usize,
+    /// Samples taken from a partial summary (`--resume`).
+    pub resumed: usize,
     /// Samples that crashed (the failed ones included).
     pub crashed: usize,
     /// Samples that failed (their scenario was refused, their flight stopped): metrics NaN,
     /// crashed 1.
     pub failed: usize,
     /// The first few distinct reasons of failures, in sample order, each with the first
-    /// sample that gave it.
+    /// sample that gave it (samples of this run: a partial summary keeps no reasons).
     pub failures: Vec<(usize, String)>,
     /// Per-metric statistics (the numeric metrics).
     pub aggregates: Vec<Aggregate>,
@@ -194,7 +239,51 @@ pub struct SweepReport {
     pub files: Vec<PathBuf>,
 }
 
+/// What the rows so far add up to: the metric columns kept for the statistics and the figure,
+/// crash and failure counts.
+#[derive(Debug, Default)]
+struct Tally {
+    columns: [Vec<f64>; 5],
+    crashed: usize,
+    failed: usize,
+    failures: Vec<(usize, String)>,
+}
+
+impl Tally {
+    fn add(&mut self, nums: [f64; 5], crashed: bool, failed: bool) {
+        for (c, v) in self.columns.iter_mut().zip(nums) {
+            if v.is_finite() {
+                c.push(v);
+            }
+        }
+        self.crashed += usize::from(crashed);
+        self.failed += usize::from(failed);
+    }
+
+    /// A row of a partial summary (checked by `summary::read`: numbers, crashed 0 or 1). A
+    /// failed sample is one with every metric NaN (a flown one has a finite saturation time).
+    fn add_fields(&mut self, fields: &[&str]) {
+        let n = fields.len();
+        let mut nums = [f64::NAN; 5];
+        for (x, f) in nums.iter_mut().zip(&fields[n - 6..n - 1]) {
+            *x = f.parse().unwrap_or(f64::NAN);
+        }
+        let crashed = fields[n - 1] == "1";
+        self.add(nums, crashed, crashed && nums.iter().all(|v| v.is_nan()));
+    }
+}
+
 /// Runs the sweep in `path`.
+///
+/// Writes `STEM.csv` (the summary: its provenance line, header, rows, trailer), `STEM.mat` and
+/// `STEM_metrics.png/.svg`, STEM being `NAME_summary` or `NAME_summary.shardKofN`; the summary
+/// goes to a temporary file that is committed last. Stopped by `opts.stop`, it writes the rows
+/// done to `STEM.partial.csv` (marked `partial=R` in its provenance line) and returns
+/// [`Interrupted`]; with `opts.resume` it continues from such a file (its provenance must be
+/// this run's) and the result is byte for byte the uninterrupted one's. Notes (a partial
+/// summary this run does not resume, `--resume` with nothing to resume) go to stderr. Any
+/// error removes the temporary files and leaves the folder as it was (kept trajectories
+/// already written stay).
 pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow::Error> {
     let sweep = Sweep::load(path)?;
     let samples = opts.samples.unwrap_or(sweep.samples);
@@ -224,6 +313,11 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         }
         b.build()?
     };
+    let stop = || {
+        opts.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    };
     quadsim::report::create_out_dir(&opts.out_dir)?;
     let name = path
         .file_stem()
@@ -234,6 +328,7 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         Some((k, n)) => format!("{name}_summary.shard{k}of{n}"),
     };
     let summary_path = opts.out_dir.join(format!("{stem}.csv"));
+    let partial_path = opts.out_dir.join(format!("{stem}.partial.csv"));
     // The summary is written to a temporary file and committed last, after its MAT-file and
     // figure were made from it: a summary under its final name means the sweep finished.
     let file = quadsim::report::AtomicFile::create(&summary_path)?;
@@ -248,6 +343,67 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     };
     let header = summary::header(sweep.vary.iter().map(|v| &v.key));
     let mut out = SummaryWriter::new(file, &provenance, &header).with_context(cannot)?;
+    let mut tally = Tally::default();
+
+    // A partial summary of an interrupted run: resumed, or noted (and replaced by this run's
+    // results once they are complete, if it was this sweep's).
+    let mut start = first;
+    let mut superseded = false;
+    let partial_exists = std::fs::symlink_metadata(&partial_path).is_ok();
+    let old = partial_exists.then(|| summary::peek(&partial_path));
+    let shown = partial_path.display();
+    match (opts.resume, old) {
+        (true, Some(old)) => {
+            let old = old?;
+            if let Some(d) = old.difference(&provenance) {
+                anyhow::bail!(
+                    "{shown}: {d} as this run: the partial summary of another run (give its settings, or drop --resume to start over)"
+                );
+            }
+            let s = summary::read(&partial_path, summary::Expect::Partial, |line, fields| {
+                out.row(line).with_context(cannot)?;
+                tally.add_fields(fields);
+                Ok(())
+            })?;
+            anyhow::ensure!(
+                s.provenance.same_run(&provenance) && s.header == header,
+                "{shown}: the partial summary of another run (its columns differ)"
+            );
+            start = first + s.rows as usize;
+            superseded = true;
+        }
+        (true, None) => eprintln!(
+            "quadsim sweep: note: no partial summary {shown} to resume: starting from the first sample"
+        ),
+        (false, Some(old)) => {
+            let what = match &old {
+                Ok(p) => {
+                    superseded = p.same_run(&provenance);
+                    match (p.partial, p.difference(&provenance)) {
+                        (Some(r), None) => format!(
+                            "a partial summary of this sweep ({r} of {} samples)",
+                            last - first
+                        ),
+                        (_, Some(d)) => {
+                            format!("a partial summary of another run ({d} as this run)")
+                        }
+                        (None, None) => "a summary marked complete".to_string(),
+                    }
+                }
+                Err(e) => format!("a file that is not a partial summary ({e:#})"),
+            };
+            eprintln!(
+                "quadsim sweep: note: {shown} holds {what}; this run starts over{}",
+                if superseded {
+                    " and removes it once done (continue it instead with --resume)"
+                } else {
+                    " and leaves it (continue it with --resume and its settings)"
+                }
+            );
+        }
+        (false, None) => {}
+    }
+    let resumed = start - first;
 
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new((last - first) as u64);
@@ -257,95 +413,160 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
             )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
+        b.set_position(resumed as u64);
         b
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 5];
-    let mut crashed = 0;
-    let mut failed = 0;
-    let mut failures: Vec<(usize, String)> = Vec::new();
     let mut files = Vec::new();
     let batch = 1024;
-    let mut start = first;
-    while start < last {
+    let mut interrupted = false;
+    while start < last && !interrupted {
         let end = (start + batch).min(last);
         // Groups of 64 samples: enough for whole groups of SIMD lanes, small enough to
-        // spread over the threads and to move the progress bar.
-        let rows: Vec<(Vec<f64>, Outcome)> = pool.install(|| {
+        // spread over the threads and to move the progress bar. A group started after a stop
+        // is not flown (`None`); the rows of the groups before the first such are kept.
+        let groups: Vec<Option<Vec<Row>>> = pool.install(|| {
             (start..end)
                 .step_by(64)
                 .collect::<Vec<_>>()
                 .into_par_iter()
-                .flat_map_iter(|g| {
+                .map(|g| {
+                    if stop() {
+                        return None;
+                    }
                     let ids = g..(g + 64).min(end);
                     let values: Vec<Vec<f64>> =
                         ids.clone().map(|i| sweep.values(seed, i as u64)).collect();
                     let scenarios: Vec<_> = values.iter().map(|v| sweep.scenario(v)).collect();
-                    let out = run_samples(&scenarios, g, opts.keep);
+                    let out = run_samples(&scenarios, g, opts.keep, &stop)?;
                     bar.inc(ids.len() as u64);
-                    values.into_iter().zip(out)
+                    Some(values.into_iter().zip(out).collect())
                 })
                 .collect()
         });
-        for (k, (values, (m, keep, failure))) in rows.into_iter().enumerate() {
-            let i = start + k;
-            let mut line = format!("{i}");
-            for v in &values {
-                let _ = write!(line, ",{v}");
-            }
-            let nums = [
-                m.final_error,
-                m.rms_error,
-                m.max_tilt_deg,
-                m.saturation_time,
-                m.settling_time,
-            ];
-            for v in nums {
-                let _ = write!(line, ",{v}");
-            }
-            let _ = write!(line, ",{}", u8::from(m.crashed));
-            out.row(&line).with_context(cannot)?;
-            for (c, v) in columns.iter_mut().zip(nums) {
-                if v.is_finite() {
-                    c.push(v);
+        let mut i = start;
+        for group in groups {
+            let Some(rows) = group else {
+                interrupted = true;
+                break;
+            };
+            for (values, (m, keep, failure)) in rows {
+                let mut line = format!("{i}");
+                for v in &values {
+                    let _ = write!(line, ",{v}");
                 }
-            }
-            crashed += usize::from(m.crashed);
-            if let Some(why) = failure {
-                failed += 1;
-                if failures.len() < REASONS && failures.iter().all(|(_, w)| *w != why) {
-                    failures.push((i, why));
+                let nums = [
+                    m.final_error,
+                    m.rms_error,
+                    m.max_tilt_deg,
+                    m.saturation_time,
+                    m.settling_time,
+                ];
+                for v in nums {
+                    let _ = write!(line, ",{v}");
                 }
-            }
-            if let Some(csv) = keep {
-                let p = opts.out_dir.join(format!("{name}_sample{i}.csv"));
-                quadsim::report::write_atomic(&p, csv.as_bytes())?;
-                files.push(p);
+                let _ = write!(line, ",{}", u8::from(m.crashed));
+                out.row(&line).with_context(cannot)?;
+                tally.add(nums, m.crashed, failure.is_some());
+                if let Some(why) = failure {
+                    if tally.failures.len() < REASONS
+                        && tally.failures.iter().all(|(_, w)| *w != why)
+                    {
+                        tally.failures.push((i, why));
+                    }
+                }
+                if let Some(csv) = keep {
+                    let p = opts.out_dir.join(format!("{name}_sample{i}.csv"));
+                    quadsim::report::write_atomic(&p, csv.as_bytes())?;
+                    files.push(p);
+                }
+                i += 1;
             }
         }
-        start = end;
+        start = i;
     }
     bar.finish_and_clear();
+    let interrupt = |temp: &Path, rows: usize| -> anyhow::Error {
+        if rows == 0 {
+            return Interrupted {
+                partial: None,
+                rows,
+                samples: last - first,
+            }
+            .into();
+        }
+        let p = Provenance {
+            partial: Some(rows as u64),
+            ..provenance
+        };
+        match write_partial(temp, &partial_path, &p) {
+            Ok(()) => Interrupted {
+                partial: Some(partial_path.clone()),
+                rows,
+                samples: last - first,
+            }
+            .into(),
+            Err(e) => e.context("interrupted, and the partial summary could not be written"),
+        }
+    };
+    if interrupted {
+        out.flush().with_context(cannot)?;
+        return Err(interrupt(out.get_ref().temp_path(), start - first));
+    }
     let mut out = out.finish().with_context(cannot)?;
     out.flush().with_context(cannot)?;
-    let mat_path = opts.out_dir.join(format!("{stem}.mat"));
-    write_summary_mat(out.temp_path(), &mat_path, seed)?;
-    for c in &mut columns {
-        c.sort_by(f64::total_cmp);
-    }
+    // The figure is rendered first, the MAT-file (which a stop interrupts between columns)
+    // written next; from then on only renames remain, and a stop lets the sweep finish.
+    let columns = {
+        let mut c = tally.columns;
+        for c in &mut c {
+            c.sort_by(f64::total_cmp);
+        }
+        c
+    };
     let fig = metrics_figure(&name, &columns);
-    let mut figs = fig.write(
-        &opts.out_dir.join(format!("{stem}_metrics")),
-        &[
-            quadsim::report::figure::Format::Png,
-            quadsim::report::figure::Format::Svg,
-        ],
-    )?;
+    let fig_base = opts.out_dir.join(format!("{stem}_metrics"));
+    let mut figs = Vec::new();
+    for f in [
+        quadsim::report::figure::Format::Png,
+        quadsim::report::figure::Format::Svg,
+    ] {
+        let mut p = fig_base.as_os_str().to_owned();
+        p.push(".");
+        p.push(f.extension());
+        let p = PathBuf::from(p);
+        let bytes = fig.render(f)?;
+        let mut file = quadsim::report::AtomicFile::create(&p)?;
+        file.write_all(&bytes)
+            .with_context(|| format!("cannot write {}", p.display()))?;
+        figs.push((p, file));
+    }
+    if stop() {
+        return Err(interrupt(out.temp_path(), last - first));
+    }
+    let mat_path = opts.out_dir.join(format!("{stem}.mat"));
+    if let Err(e) = write_summary_mat(out.temp_path(), &mat_path, seed, &stop) {
+        return Err(if stop() {
+            interrupt(out.temp_path(), last - first)
+        } else {
+            e
+        });
+    }
+    let mut fig_paths = Vec::new();
+    for (p, file) in figs {
+        file.commit()?;
+        fig_paths.push(p);
+    }
     out.commit()?;
+    if superseded {
+        // The complete summary replaces the partial one (this sweep's).
+        std::fs::remove_file(&partial_path)
+            .with_context(|| format!("cannot remove {}", partial_path.display()))?;
+    }
     files.insert(0, summary_path);
     files.insert(1, mat_path);
-    files.append(&mut figs);
+    files.append(&mut fig_paths);
     let aggregates = columns
         .iter()
         .zip(METRICS)
@@ -374,19 +595,58 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         .collect();
     Ok(SweepReport {
         samples: last - first,
-        crashed,
-        failed,
-        failures,
+        resumed,
+        crashed: tally.crashed,
+        failed: tally.failed,
+        failures: tally.failures,
         aggregates,
         files,
     })
+}
+
+/// Writes the rows of the summary being written at `temp` (its header and data lines) as a
+/// partial summary at `path` with provenance `p` (`partial=R`), atomically.
+fn write_partial(temp: &Path, path: &Path, p: &Provenance) -> Result<(), anyhow::Error> {
+    use std::io::BufRead;
+    let shown = path.display();
+    let mut lines = std::io::BufReader::new(
+        std::fs::File::open(temp).with_context(|| format!("cannot read {}", temp.display()))?,
+    )
+    .lines()
+    .skip(1); // the provenance line of the complete summary
+    let cannot = || format!("cannot write {shown}");
+    let header = lines.next().transpose()?.unwrap_or_default();
+    let file = quadsim::report::AtomicFile::create(path)?;
+    let mut w = SummaryWriter::new(file, p, &header).with_context(cannot)?;
+    for l in lines {
+        let l = l.with_context(|| format!("cannot read {}", temp.display()))?;
+        if l.starts_with('#') {
+            break; // the trailer
+        }
+        w.row(&l).with_context(cannot)?;
+    }
+    anyhow::ensure!(
+        Some(w.rows()) == p.partial,
+        "{shown}: {} rows written, {:?} expected",
+        w.rows(),
+        p.partial
+    );
+    let mut file = w.finish().with_context(cannot)?;
+    file.flush().with_context(cannot)?;
+    file.commit()?;
+    Ok(())
 }
 
 /// The summary CSV as a MAT-file: `columns` (the CSV header), `seed` and `summary` (samples ×
 /// columns, doubles). Comment lines (`#`: the provenance line, the trailer) are skipped. The
 /// matrix is streamed a column at a time, one pass over the CSV per column: memory is one
 /// column, not the whole summary.
-fn write_summary_mat(csv: &Path, mat: &Path, seed: u64) -> Result<(), anyhow::Error> {
+fn write_summary_mat(
+    csv: &Path,
+    mat: &Path,
+    seed: u64,
+    stop: &dyn Fn() -> bool,
+) -> Result<(), anyhow::Error> {
     use std::io::BufRead;
     let lines = || -> std::io::Result<_> {
         Ok(std::io::BufReader::new(std::fs::File::open(csv)?)
@@ -405,6 +665,9 @@ fn write_summary_mat(csv: &Path, mat: &Path, seed: u64) -> Result<(), anyhow::Er
     m.push("columns", quadsim::report::mat::MatValue::text(&header));
     m.push("seed", quadsim::report::mat::MatValue::scalar(seed as f64));
     m.write_streamed(mat, "summary", rows, cols, |j, out| {
+        if stop() {
+            return Err(std::io::Error::other("interrupted"));
+        }
         for line in lines()?.skip(1) {
             let line = line?;
             let v = line.split(',').nth(j).unwrap_or("");

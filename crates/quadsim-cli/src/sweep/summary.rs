@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, ensure, Context as _};
 
 use super::metrics::METRICS;
-use super::{shard_slice, MAX_SAMPLES};
+use super::{shard_slice, Interrupted, MAX_SAMPLES};
 
 /// The start of every summary's first line.
 const MAGIC: &str = "# quadsim sweep v1:";
@@ -217,6 +217,16 @@ impl<W: Write> SummaryWriter<W> {
         self.rows
     }
 
+    /// The output.
+    pub fn get_ref(&self) -> &W {
+        &self.out
+    }
+
+    /// Flushes the output.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+
     /// Writes the trailer and returns the output (not flushed).
     pub fn finish(mut self) -> std::io::Result<W> {
         let t = format!(
@@ -227,6 +237,22 @@ impl<W: Write> SummaryWriter<W> {
         self.out.write_all(t.as_bytes())?;
         Ok(self.out)
     }
+}
+
+/// The provenance line of the summary at `path` (its first line only, checked).
+pub fn peek(path: &Path) -> Result<Provenance, anyhow::Error> {
+    let name = path.display();
+    let file = std::fs::File::open(path).with_context(|| format!("cannot read {name}"))?;
+    let mut buf = Vec::new();
+    std::io::Read::take(std::io::BufReader::new(file), MAX_LINE as u64)
+        .read_until(b'\n', &mut buf)
+        .with_context(|| format!("cannot read {name}"))?;
+    std::str::from_utf8(&buf)
+        .ok()
+        .and_then(|l| Provenance::parse(l.strip_suffix('\n')?))
+        .ok_or_else(|| {
+            anyhow!("{name}: no provenance line ('{MAGIC} …'): not a quadsim sweep summary")
+        })
 }
 
 /// What a summary file holds, once every line of it was checked.
@@ -435,6 +461,21 @@ fn identity(path: &Path) -> Option<PathBuf> {
 /// twice; a missing shard. Each shard is read twice (checked, then copied and checked again);
 /// the output is an atomic file, written whole or not at all. Returns the rows written.
 pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, anyhow::Error> {
+    merge_until(out, inputs, &|| false)
+}
+
+/// [`merge`], stopped (with an [`Interrupted`] error, nothing written) as soon as `stop()`
+/// says so between two rows.
+pub fn merge_until(
+    out: &Path,
+    inputs: &[PathBuf],
+    stop: &dyn Fn() -> bool,
+) -> Result<usize, anyhow::Error> {
+    let interrupted = || Interrupted {
+        partial: None,
+        rows: 0,
+        samples: 0,
+    };
     ensure!(!inputs.is_empty(), "give the shard summaries to merge");
     let ids: Vec<Option<_>> = inputs.iter().map(|p| identity(p)).collect();
     if let Some(o) = identity(out) {
@@ -456,7 +497,12 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, anyhow::Error> {
     let mut seen: std::collections::BTreeMap<u64, usize> = Default::default();
     let mut summaries: Vec<Summary> = Vec::with_capacity(inputs.len());
     for (j, p) in inputs.iter().enumerate() {
-        let s = read(p, Expect::Complete, |_, _| Ok(()))?;
+        let s = read(p, Expect::Complete, |_, _| {
+            if stop() {
+                return Err(interrupted().into());
+            }
+            Ok(())
+        })?;
         if let Some(f) = summaries.first() {
             let name = p.display();
             let f_name = inputs[0].display();
@@ -518,6 +564,9 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, anyhow::Error> {
     let mut w = SummaryWriter::new(file, &provenance, &first.header).with_context(cannot)?;
     for &j in seen.values() {
         let s = read(&inputs[j], Expect::Complete, |line, _| {
+            if stop() {
+                return Err(interrupted().into());
+            }
             w.row(line).with_context(cannot)
         })?;
         ensure!(
