@@ -336,6 +336,13 @@ fn out_of_range_flags_are_usage_errors() {
         assert!(!e.contains("13835058055282163712"), "{e}");
         assert!(files(&out).is_empty(), "{args:?}: {:?}", files(&out));
     }
+    // A summary too large for its MAT-file is refused before any sample flies (it failed at
+    // the end, after all of them), with the way out.
+    let r = quadsim(&["sweep", &f, "--samples", "100000000", "--out", o]);
+    let e = stderr(&r);
+    assert_eq!(r.status.code(), Some(1), "{e}");
+    assert!(e.contains("MAT-file") && e.contains("--shard"), "{e}");
+    assert!(files(&out).is_empty(), "{:?}", files(&out));
     // The bounds themselves are accepted (1 sample; 1024 jobs).
     let r = quadsim(&["sweep", &f, "--samples", "1", "--jobs", "1024", "--out", o]);
     assert!(r.status.success(), "{}", stderr(&r));
@@ -394,6 +401,11 @@ fn sweep_table_errors_carry_the_line() {
             "uniformm",
         ),
         ("[sweep]\n", "[sweep]", "nothing to vary"),
+        (
+            "[sweep]\n[[sweep.vary]]\nkey = \"vehicle.mass\"\ngrid = [0.03]\n[[sweep.vary]]\nkey = \"controller.altitude.kp\"\ngrid = [4.0]\n[[sweep.vary]]\nkey = 'vehicle.mass'\nuniform = [0.02, 0.03]\n",
+            "key = 'vehicle.mass'",
+            "varied twice (first at line",
+        ),
     ];
     for (k, (sweep, at, needle)) in cases.iter().enumerate() {
         let f = write(&tmp, &format!("l{k}.toml"), sweep);

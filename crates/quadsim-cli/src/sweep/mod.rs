@@ -28,7 +28,7 @@
 //! the unsharded summary, byte for byte. See `docs/sweeps.md`.
 
 mod metrics;
-mod spec;
+pub mod spec;
 pub mod summary;
 
 use std::fmt::Write as _;
@@ -129,6 +129,10 @@ pub const MAX_SAMPLES: usize = 1_000_000_000;
 
 /// The most worker threads a sweep starts (`--jobs`).
 pub const MAX_JOBS: usize = 1024;
+
+/// The largest matrix a MAT-file (v5) variable holds, in bytes (its size field is 32 bits;
+/// `quadsim::report::mat::MatFile::write_streamed` refuses more).
+const MAT_BYTES: u64 = u32::MAX as u64 - 256;
 
 /// How many distinct failure reasons a [`SweepReport`] keeps.
 const REASONS: usize = 3;
@@ -313,6 +317,18 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         }
         b.build()?
     };
+    // The summary MAT-file holds one double matrix, whose size a MAT-file (v5) variable
+    // records in 32 bits: refuse now what would fail once every sample was flown.
+    let cols = sweep.vary.len() + 1 + METRICS.len();
+    let bytes = (last - first) as u64 * cols as u64 * 8;
+    anyhow::ensure!(
+        bytes <= MAT_BYTES,
+        "{} samples × {cols} columns need {:.2} GB in the summary MAT-file, more than a MAT-file variable holds ({:.2} GB): split the sweep with --shard K/N (at most {} samples a shard)",
+        last - first,
+        bytes as f64 / 1e9,
+        MAT_BYTES as f64 / 1e9,
+        MAT_BYTES / (cols as u64 * 8)
+    );
     let stop = || {
         opts.stop
             .as_ref()

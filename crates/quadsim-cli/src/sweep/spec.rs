@@ -184,6 +184,7 @@ impl Sweep {
         };
         let mut vary = Vec::new();
         let mut grids: Vec<(String, usize, Option<usize>)> = Vec::new();
+        let mut seen: Vec<(String, Option<usize>)> = Vec::new();
         for v in s.vary {
             let v = v.into_inner();
             let key_line = line(v.key.span());
@@ -249,6 +250,17 @@ impl Sweep {
                     ))
                 }
             };
+            if let Some((_, at)) = seen.iter().find(|(k, _)| *k == key) {
+                return Err(e(
+                    key_line,
+                    &format!(
+                        "varied twice{}: give one [[sweep.vary]] per key",
+                        at.map(|l| format!(" (first at line {l})"))
+                            .unwrap_or_default()
+                    ),
+                ));
+            }
+            seen.push((key.clone(), key_line));
             let nominal = find_number(&mut base, &key).map_err(|m| e(key_line, &m))?;
             let integer = match *nominal {
                 toml::Value::Integer(n) => {
