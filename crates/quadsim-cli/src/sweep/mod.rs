@@ -24,8 +24,11 @@
 //! slowest) and draws its random values from its own generator, seeded by (seed, i): results do
 //! not depend on the thread count or on the order samples run in. Each sample yields a summary
 //! row (its values and metrics) streamed to CSV in sample order; memory holds one batch of rows,
-//! not the trajectories. `--shard K/N` runs a contiguous slice and [`merge`] joins slices into
-//! the unsharded summary, byte for byte. See `docs/sweeps.md`.
+//! not the trajectories. The summary starts with a provenance line and ends with a checksummed
+//! trailer ([`summary`]). `--shard K/N` runs a contiguous slice and [`merge`] joins slices into
+//! the unsharded summary, byte for byte, after checking that they belong together and are
+//! whole. A stop (a signal) leaves a marked partial summary that `--resume` continues. See
+//! `docs/sweeps.md`.
 
 mod metrics;
 pub mod spec;

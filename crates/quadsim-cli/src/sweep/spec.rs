@@ -12,7 +12,7 @@ use super::MAX_SAMPLES;
 /// One varied value.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variation {
-    /// Dotted key path into the scenario ("vehicle.mass", "initial.position[2]").
+    /// Dotted key path into the scenario (`vehicle.mass`, `initial.position[2]`).
     pub key: String,
     /// How its values are drawn.
     pub dist: Dist,
