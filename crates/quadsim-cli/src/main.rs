@@ -337,16 +337,14 @@ fn sweep(args: SweepArgs) -> Result<()> {
             .iter()
             .map(|(i, why)| format!("sample {i}: {why}"))
             .collect();
+        let why = match reasons.len() {
+            0 => "the partial summary resumed does not keep their reasons".to_string(),
+            1 => reasons[0].clone(),
+            _ => format!("first reasons: {}", reasons.join("; ")),
+        };
         eprintln!(
-            "quadsim sweep: {} of {} samples failed (their metrics are NaN, crashed 1); {}{}",
-            report.failed,
-            report.samples,
-            if reasons.len() > 1 {
-                "first reasons: "
-            } else {
-                ""
-            },
-            reasons.join("; ")
+            "quadsim sweep: {} of {} samples failed (their metrics are NaN, crashed 1); {why}",
+            report.failed, report.samples
         );
     }
     let run = report.samples - report.resumed;

@@ -579,9 +579,14 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
     }
     out.commit()?;
     if superseded {
-        // The complete summary replaces the partial one (this sweep's).
-        std::fs::remove_file(&partial_path)
-            .with_context(|| format!("cannot remove {}", partial_path.display()))?;
+        // The complete summary replaces the partial one (this sweep's): a leftover is harmless
+        // (a later --resume finishes to the same files), so a failure here is only noted.
+        if let Err(e) = std::fs::remove_file(&partial_path) {
+            eprintln!(
+                "quadsim sweep: note: cannot remove {}, which the complete summary replaces: {e}",
+                partial_path.display()
+            );
+        }
     }
     files.insert(0, summary_path);
     files.insert(1, mat_path);
