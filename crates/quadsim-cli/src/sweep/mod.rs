@@ -755,3 +755,34 @@ fn metrics_figure(name: &str, columns: &[Vec<f64>]) -> quadsim::report::figure::
         height: 140 + 300 * n,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_slices_tile_the_samples_without_overflow() {
+        // Contiguous, in order, covering every sample once (uneven sizes included).
+        for (samples, n) in [(50, 4), (37, 3), (3, 5), (1, 1)] {
+            let mut next = 0;
+            for k in 1..=n {
+                let (a, b) = shard_slice(samples, k, n).unwrap();
+                assert_eq!(a, next);
+                assert!(b >= a);
+                next = b;
+            }
+            assert_eq!(next, samples);
+        }
+        assert_eq!(shard_slice(50, 3, 4), Some((25, 37)));
+        // 2^63 samples, shard 2/2: (k − 1)·samples overflowed u64 in the old computation.
+        let big = 1u64 << 63;
+        assert_eq!(shard_slice(big, 2, 2), Some((big / 2, big)));
+        assert_eq!(
+            shard_slice(u64::MAX, u64::MAX, u64::MAX).unwrap().1,
+            u64::MAX
+        );
+        assert_eq!(shard_slice(10, 0, 4), None);
+        assert_eq!(shard_slice(10, 5, 4), None);
+        assert_eq!(shard_slice(10, 1, 0), None);
+    }
+}
