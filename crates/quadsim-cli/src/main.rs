@@ -1,10 +1,12 @@
 //! The `quadsim` command line: parses arguments, calls the library, prints. No physics here.
-//! Sweeps ([`sweep`]: their specification, metrics, summaries and merge) live here too, with
-//! the thread pool and the progress bar.
+//! Sweeps ([`quadsim_cli::sweep`]: their specification, metrics, summaries and merge, with the
+//! thread pool and the progress bar) are this crate's library target, so that tests and fuzz
+//! targets can call them.
 //!
-//! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage.
+//! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage, 130
+//! a sweep stopped by a signal (SIGINT, SIGTERM, SIGHUP).
 
-mod sweep;
+use quadsim_cli::sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -73,24 +75,30 @@ struct SweepArgs {
     /// The scenario file with a [sweep] table.
     #[arg(required = true)]
     file: Option<PathBuf>,
-    /// Number of samples (default: sweep.samples in the file).
-    #[arg(long)]
-    samples: Option<usize>,
+    /// Number of samples, 1 to 10^9 (default: sweep.samples in the file).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sweep::MAX_SAMPLES as u64))]
+    samples: Option<u64>,
     /// Random seed (default: sweep.seed in the file).
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    jobs: Option<usize>,
+    /// Worker threads, 1 to 1024 (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sweep::MAX_JOBS as u64))]
+    jobs: Option<u64>,
     /// Also write the whole trajectories of the first K samples.
     #[arg(long, default_value_t = 0)]
     keep: usize,
-    /// Run only the K-th of N deterministic slices of the samples (for a job array).
-    #[arg(long, value_name = "K/N")]
-    shard: Option<String>,
+    /// Run only the K-th of N deterministic slices of the samples (for a job array;
+    /// 1 ≤ K ≤ N ≤ 10^9).
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
     /// Output folder (default quadsim-out/NAME-sweep).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Continue an interrupted sweep from its partial summary (NAME_summary.partial.csv in
+    /// the output folder; same file, seed, samples and shard), to the result an uninterrupted
+    /// run gives, byte for byte.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -313,8 +321,20 @@ fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
 
 fn sweep(args: SweepArgs) -> Result<()> {
     use std::io::IsTerminal;
+    // SIGINT, SIGTERM and SIGHUP stop a sweep between groups of samples (a merge between
+    // rows): it removes its temporary files, writes what it has done as a partial summary and
+    // exits with 130. A second signal ends the process at once.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || {
+        if flag.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(EXIT_INTERRUPTED.into());
+        }
+    })
+    .context("cannot install the signal handler")?;
     if let Some(SweepAction::Merge { out, shards }) = args.action {
-        let n = sweep::merge(&out, &shards)?;
+        let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
+        let n = sweep::merge_until(&out, &shards, &stopped)?;
         println!(
             "quadsim sweep merge: {n} samples from {} shards into {}",
             shards.len(),
@@ -330,23 +350,10 @@ fn sweep(args: SweepArgs) -> Result<()> {
         keep,
         shard,
         out,
+        resume,
         ..
     } = args;
     let file = file.context("give the scenario file to sweep")?;
-    let shard = match shard {
-        None => None,
-        Some(s) => {
-            let (k, n) = s.split_once('/').context("--shard takes K/N, e.g. 3/10")?;
-            Some((
-                k.trim()
-                    .parse::<usize>()
-                    .context("--shard: K is not a number")?,
-                n.trim()
-                    .parse::<usize>()
-                    .context("--shard: N is not a number")?,
-            ))
-        }
-    };
     let stem = file
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -356,21 +363,48 @@ fn sweep(args: SweepArgs) -> Result<()> {
     let report = sweep::run_sweep(
         &file,
         &sweep::SweepOptions {
-            samples,
+            samples: samples.map(|n| n as usize),
             seed,
-            jobs,
+            jobs: jobs.map(|n| n as usize),
             keep,
             out_dir,
             progress: std::io::stderr().is_terminal(),
             shard,
+            resume,
+            stop: Some(stop),
         },
     )?;
     let secs = started.elapsed().as_secs_f64();
+    if report.failed > 0 {
+        let reasons: Vec<String> = report
+            .failures
+            .iter()
+            .map(|(i, why)| format!("sample {i}: {why}"))
+            .collect();
+        let why = match reasons.len() {
+            0 => "the partial summary resumed does not keep their reasons".to_string(),
+            1 => reasons[0].clone(),
+            _ => format!("first reasons: {}", reasons.join("; ")),
+        };
+        eprintln!(
+            "quadsim sweep: {} of {} samples failed (their metrics are NaN, crashed 1); {why}",
+            report.failed, report.samples
+        );
+    }
+    let run = report.samples - report.resumed;
     println!(
-        "quadsim sweep: {} samples in {secs:.2} s ({:.0} samples/s), {} crashed",
+        "quadsim sweep: {} samples in {secs:.2} s ({:.0} samples/s), {} crashed{}",
         report.samples,
-        report.samples as f64 / secs,
-        report.crashed
+        run as f64 / secs,
+        report.crashed,
+        if report.resumed > 0 {
+            format!(
+                " ({} from the partial summary, {run} run now)",
+                report.resumed
+            )
+        } else {
+            String::new()
+        }
     );
     println!(
         "{:<22} {:>8} {:>12} {:>12} {:>12} {:>12} {:>12}",
@@ -388,6 +422,30 @@ fn sweep(args: SweepArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// `--shard K/N`: 1 ≤ K ≤ N ≤ 10^9 (a usage error otherwise).
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("takes K/N (e.g. 3/10), got '{s}'"))?;
+    let num = |v: &str, what: &str| {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{what} is not a whole number in '{s}'"))
+    };
+    let (k, n) = (num(k, "K")?, num(n, "N")?);
+    if !(1..=sweep::MAX_SAMPLES).contains(&n) || !(1..=n).contains(&k) {
+        return Err(format!(
+            "needs 1 ≤ K ≤ N ≤ {}, got {k}/{n}",
+            sweep::MAX_SAMPLES
+        ));
+    }
+    Ok((k, n))
+}
+
+/// The exit code of a sweep stopped by a signal (SIGINT, SIGTERM or SIGHUP alike): 128 + 2,
+/// the shell's code for SIGINT.
+const EXIT_INTERRUPTED: u8 = 130;
 
 fn vehicles() {
     for (name, desc) in Vehicle::presets() {
@@ -423,6 +481,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<sweep::Interrupted>().is_some() => {
+            eprintln!("quadsim: {e}");
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
         Err(e) => {
             eprintln!("quadsim: error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::from(1)
