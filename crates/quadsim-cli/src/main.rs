@@ -447,6 +447,29 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 /// the shell's code for SIGINT.
 const EXIT_INTERRUPTED: u8 = 130;
 
+/// `quadsim check`: what `run` would refuse, and, for a file with a `[sweep]` table, what
+/// `sweep` would refuse of the table.
+fn check(file: &std::path::Path) -> Result<()> {
+    let s = quadsim::scenario::load(file)?;
+    let has_sweep = std::fs::read_to_string(file)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("sweep"));
+    let sweep = if has_sweep {
+        let w = quadsim_cli::sweep::spec::Sweep::load(file)?;
+        format!(
+            "; sweep: {} varied values, {} samples, seed {}",
+            w.vary.len(),
+            w.samples,
+            w.seed
+        )
+    } else {
+        String::new()
+    };
+    println!("{}: ok ({}{sweep})", file.display(), describe(&s));
+    Ok(())
+}
+
 fn vehicles() {
     for (name, desc) in Vehicle::presets() {
         let v = Vehicle::preset(name).expect("listed presets exist");
@@ -464,11 +487,7 @@ fn main() -> ExitCode {
         Some(Command::Lab(args)) => lab(args),
         Some(Command::Run { file, out }) => run(file, out),
         Some(Command::Sweep(args)) => sweep(args),
-        Some(Command::Check { file }) => quadsim::scenario::load(&file)
-            .map(|s| {
-                println!("{}: ok ({})", file.display(), describe(&s));
-            })
-            .map_err(Into::into),
+        Some(Command::Check { file }) => check(&file),
         Some(Command::Vehicles) => {
             vehicles();
             Ok(())

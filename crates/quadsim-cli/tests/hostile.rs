@@ -391,3 +391,49 @@ fn hostile_files_paths_and_flags_are_refused_clearly() {
     names.sort();
     assert_eq!(names, ["a_file", "binary.toml", "good.toml"]);
 }
+
+#[test]
+fn check_refuses_what_sweep_refuses_of_the_sweep_table() {
+    let dir = TempDir::new("hostile-sweep");
+    let file = dir.0.join("hostile.toml");
+    let out = dir.0.join("out");
+    let base = |sweep: &str| format!("{HOVER_1D}[sweep]\n{sweep}\n");
+    let table = [
+        ("no variation", base(""), "sweep"),
+        (
+            "an unknown key",
+            base("[[sweep.vary]]\nkey = \"vehicle.nope\"\nuniform = [1.0, 2.0]"),
+            "vehicle.nope",
+        ),
+        (
+            "two distributions",
+            base("[[sweep.vary]]\nkey = \"model.g\"\nuniform = [9.0, 10.0]\ngrid = [9.0]"),
+            "model.g",
+        ),
+        (
+            "an inverted range",
+            base("[[sweep.vary]]\nkey = \"model.g\"\nuniform = [10.0, 9.0]"),
+            "model.g",
+        ),
+        (
+            "a draw on an integer key",
+            base("[[sweep.vary]]\nkey = \"solver.refine\"\nuniform = [1.0, 8.0]"),
+            "solver.refine",
+        ),
+        (
+            "an unknown field",
+            base("colour = 1\n[[sweep.vary]]\nkey = \"model.g\"\ngrid = [9.0]"),
+            "colour",
+        ),
+    ];
+    for (label, toml, needle) in table {
+        fs::write(&file, toml).unwrap();
+        let f = file.to_str().unwrap();
+        let check = assert_refused(&quadsim_limited(&["check", f]), 1, needle, label);
+        let sweep =
+            quadsim_limited(&["sweep", f, "--samples", "4", "--out", out.to_str().unwrap()]);
+        let sweep = assert_refused(&sweep, 1, needle, label);
+        assert_eq!(check, sweep, "{label}: check and sweep say the same");
+        assert!(files_in(&out).is_empty(), "{label}: left files");
+    }
+}
