@@ -294,3 +294,65 @@ fn batched_3d_flights_give_the_one_by_one_summary() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(fs::read(&merged).unwrap(), batched, "merged shards differ");
 }
+
+#[test]
+fn a_second_sweep_into_the_same_folder_is_refused_while_the_first_runs() {
+    let dir = TempDir::new("concurrent");
+    let out = dir.0.join("out");
+    let file = std::path::PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/sweep_mass_tilt_3d.toml"
+    ));
+    let bin = env!("CARGO_BIN_EXE_quadsim");
+    let first = std::process::Command::new(bin)
+        .args([
+            "sweep",
+            file.to_str().unwrap(),
+            "--samples",
+            "500",
+            "--seed",
+            "1",
+            "--jobs",
+            "1",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = out.join(".sweep_mass_tilt_3d_summary.lock");
+    let started = std::time::Instant::now();
+    while !lock.exists() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(lock.exists(), "the first sweep holds its lock");
+    let second = std::process::Command::new(bin)
+        .args([
+            "sweep",
+            file.to_str().unwrap(),
+            "--samples",
+            "10",
+            "--seed",
+            "2",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let mut first = first;
+    let status = first.wait().unwrap();
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(1), "{err}");
+    assert!(err.contains("another quadsim sweep"), "{err}");
+    assert!(status.success());
+    // The folder holds the first sweep's outputs alone, its lock gone.
+    let csv = fs::read_to_string(out.join("sweep_mass_tilt_3d_summary.csv")).unwrap();
+    assert!(
+        csv.lines().next().unwrap().contains("seed=1"),
+        "{}",
+        csv.lines().next().unwrap()
+    );
+    assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 501);
+    assert!(!lock.exists());
+}

@@ -291,6 +291,41 @@ impl Tally {
 /// summary this run does not resume, `--resume` with nothing to resume) go to stderr. Any
 /// error removes the temporary files and leaves the folder as it was (kept trajectories
 /// already written stay).
+/// The lock of one summary in its folder, `.STEM.lock`, created exclusively (never through a
+/// planted link), so that two sweeps never write the same summary, MAT-file and figures at once;
+/// removed when dropped. A sweep killed outright (SIGKILL, a second Ctrl-C) leaves it: the
+/// message says to remove it.
+struct OutputLock(PathBuf);
+
+impl OutputLock {
+    fn acquire(dir: &Path, stem: &str) -> Result<OutputLock, anyhow::Error> {
+        let p = dir.join(format!(".{stem}.lock"));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&p)
+        {
+            Ok(mut f) => {
+                let _ = writeln!(f, "{}", std::process::id());
+                Ok(OutputLock(p))
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Err(anyhow::anyhow!(
+                "{}: another quadsim sweep is writing {stem} there ({} exists; remove it if no sweep runs)",
+                dir.display(),
+                p.display()
+            )),
+            Err(e) => Err(anyhow::anyhow!("cannot create {}: {e}", p.display())),
+        }
+    }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Runs the sweep in `path`.
 pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow::Error> {
     let sweep = Sweep::load(path)?;
     let samples = opts.samples.unwrap_or(sweep.samples);
@@ -346,6 +381,8 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         None => format!("{name}_summary"),
         Some((k, n)) => format!("{name}_summary.shard{k}of{n}"),
     };
+    // One sweep at a time writes this summary, its MAT-file and figures into this folder.
+    let _lock = OutputLock::acquire(&opts.out_dir, &stem)?;
     let summary_path = opts.out_dir.join(format!("{stem}.csv"));
     let partial_path = opts.out_dir.join(format!("{stem}.partial.csv"));
     // The summary is written to a temporary file and committed last, after its MAT-file and
