@@ -4,17 +4,9 @@
 
 mod common;
 
-use common::{TempDir, FIGURES, RUNS as DATA};
+use common::{quadsim, TempDir, FIGURES, RUNS as DATA};
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn quadsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quadsim"))
-        .args(args)
-        .output()
-        .expect("the quadsim binary runs")
-}
 
 /// A path `name` inside a fresh temporary folder (removed when the guard drops); the path
 /// itself does not exist yet.

@@ -5,16 +5,8 @@ mod common;
 
 use std::fs;
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-use common::TempDir;
-
-fn quadsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quadsim"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::{quadsim, TempDir};
 
 fn examples() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples");

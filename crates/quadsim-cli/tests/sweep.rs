@@ -4,16 +4,8 @@
 mod common;
 
 use std::fs;
-use std::process::{Command, Output};
 
-use common::TempDir;
-
-fn quadsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quadsim"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::{quadsim, TempDir};
 
 const BASE: &str = r#"
 [model]

@@ -12,21 +12,10 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use common::TempDir;
+use common::{quadsim, stderr, TempDir};
 use quadsim_cli::sweep::{merge_until, run_sweep, Interrupted, SweepOptions};
 
 const BIN: &str = env!("CARGO_BIN_EXE_quadsim");
-
-fn quadsim(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// A 1D sweep of 12 batches of 1024 samples: a few seconds in a debug build.
 const LONG: &str = r#"

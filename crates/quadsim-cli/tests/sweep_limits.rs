@@ -6,20 +6,8 @@ mod common;
 
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
 
-use common::TempDir;
-
-fn quadsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quadsim"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{quadsim, stderr, TempDir};
 
 /// A 1D scenario with sixteen numeric keys given in the file (so that each can be varied).
 const BASE: &str = r#"

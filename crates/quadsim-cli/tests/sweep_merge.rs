@@ -8,16 +8,9 @@ mod common;
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-use common::TempDir;
-
-fn quadsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quadsim"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::{quadsim, TempDir};
 
 const SCENARIO: &str = r#"# a 1D sweep for the merge tests
 [model]

@@ -5,6 +5,7 @@
 
 use std::fs;
 use std::path::PathBuf;
+use std::process::{Command, Output};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 /// The figure stems docs/spec/lab.md names (`.png` and `.svg` each).
@@ -57,4 +58,17 @@ impl Drop for TempDir {
     fn drop(&mut self) {
         let _ = fs::remove_dir_all(&self.0);
     }
+}
+
+/// Runs the quadsim binary with `args` and waits for it.
+pub fn quadsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .args(args)
+        .output()
+        .expect("the quadsim binary runs")
+}
+
+/// What a run printed on stderr.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
