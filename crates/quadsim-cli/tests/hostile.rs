@@ -219,6 +219,18 @@ fn assert_refused(o: &Output, code: i32, needle: &str, what: &str) -> String {
         assert!(err.starts_with("quadsim: error: "), "{what}: {err}");
     }
     assert!(err.contains(needle), "{what}: '{needle}' not in: {err}");
+    // No cause printed twice: no clause of the message (between ": ") stands in it again.
+    let clauses: Vec<&str> = err
+        .trim_end()
+        .split(": ")
+        .filter(|c| c.len() > 12)
+        .collect();
+    for (i, c) in clauses.iter().enumerate() {
+        assert!(
+            !clauses[i + 1..].contains(c),
+            "{what}: '{c}' twice in: {err}"
+        );
+    }
     err
 }
 
