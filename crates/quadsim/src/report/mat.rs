@@ -330,7 +330,10 @@ impl MatFile {
             // before a column arrives (an empty matrix may have i32::MAX rows; `column` may
             // fail at once). Found by the `mat` fuzzer (fuzz/README.md).
             let mut values = Vec::new();
-            for j in 0..cols {
+            // A matrix without rows has no data: its columns are not asked for (0 × i32::MAX
+            // would otherwise call `column` two billion times; found by the `mat` fuzzer).
+            let filled = if rows == 0 { 0 } else { cols };
+            for j in 0..filled {
                 values.clear();
                 column(j, &mut values)?;
                 if values.len() != rows {
@@ -674,4 +677,34 @@ mod tests {
             .is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn an_empty_matrix_with_many_columns_asks_for_none() {
+        let dir = std::env::temp_dir().join(format!("quadsim-mat-empty-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("e.mat");
+        let mut calls = 0usize;
+        let started = std::time::Instant::now();
+        MatFile::new("empty")
+            .write_streamed(&path, "m", 0, i32::MAX as usize, |_, _| {
+                calls += 1;
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(calls, 0);
+        assert!(started.elapsed().as_secs() < 5);
+        let bytes = std::fs::read(&path).unwrap();
+        let mut held = MatFile::new("empty");
+        held.push(
+            "m",
+            MatValue::Double {
+                rows: 0,
+                cols: i32::MAX as usize,
+                data: Vec::new(),
+            },
+        );
+        assert_eq!(bytes, held.to_bytes().unwrap(), "as the held matrix");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
 }
