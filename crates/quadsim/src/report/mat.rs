@@ -706,5 +706,4 @@ mod tests {
         assert_eq!(bytes, held.to_bytes().unwrap(), "as the held matrix");
         std::fs::remove_dir_all(&dir).unwrap();
     }
-
 }
