@@ -150,18 +150,22 @@ fn lab_figure(title: String, panels: Vec<Panel>, note: impl Into<String>, height
 pub fn run_lab(cfg: &LabConfig) -> Result<LabReport, LabError> {
     let (runs, files) = prepare(cfg)?;
     let written = write_all(&cfg.out_dir, &files)?;
-    let motor_speeds = FlightMode::LAB
+    Ok(LabReport {
+        files: written,
+        runs,
+        motor_speeds: motor_speeds(cfg),
+    })
+}
+
+/// Per-motor speed for each lab mode [rad/s] (F = kF·ω², four equal motors): (mode, ω).
+pub fn motor_speeds(cfg: &LabConfig) -> Vec<(&'static str, f64)> {
+    FlightMode::LAB
         .iter()
         .map(|m| {
             let u = m.thrusts(&cfg.vehicle, cfg.g, &cfg.ratios);
             (m.name(), u.speeds(&cfg.vehicle)[0])
         })
-        .collect();
-    Ok(LabReport {
-        files: written,
-        runs,
-        motor_speeds,
-    })
+        .collect()
 }
 
 type Prepared = (Vec<LabRun>, Vec<Artifact>);
@@ -169,29 +173,14 @@ type Prepared = (Vec<LabRun>, Vec<Artifact>);
 /// Simulates everything and renders every figure and data file in memory: the figures, then
 /// a `.mat` and a `.csv` per run.
 fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
+    // The checks in the order they have always been made (the simulation makes the first two
+    // again).
     cfg.vehicle.validate()?;
     cfg.ratios.validate()?;
     if cfg.formats.is_empty() {
         return Err(LabError::NoFormat);
     }
-    let v = &cfg.vehicle;
-    let methods = [
-        Method::Euler { dt: cfg.euler_dt },
-        Method::Ode45(cfg.ode45.clone()),
-    ];
-    let model1 = Quad1d::new(v, cfg.g);
-    let model2 = Quad2d::new(v, cfg.g);
-    let mut runs = Vec::new();
-    for mode in FlightMode::LAB {
-        let s = Schedule::single(mode, 5.0);
-        runs.extend(open_loop(cfg, &methods, 1, mode.name(), &model1, "1D", s)?);
-    }
-    let s = Schedule::single(FlightMode::Hover, 5.0);
-    runs.extend(open_loop(cfg, &methods, 2, "hover", &model2, "2D", s)?);
-    let s = Schedule::ascend_hover_descend(5.0);
-    runs.extend(open_loop(cfg, &methods, 3, "schedule", &model1, "1D", s)?);
-    runs.extend(closed_loop_exercise3(cfg, &methods)?);
-
+    let runs = simulate_lab(cfg)?;
     let mut files = render_all(&figures(cfg, &runs), &cfg.formats)?;
     for run in &runs {
         let stem = run.stem();
@@ -215,6 +204,31 @@ fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
         render_data(&info, &run.traj, &[&mat, &Csv], &mut files)?;
     }
     Ok((runs, files))
+}
+
+/// Flies every run of the lab (`cfg.out_dir` and `cfg.formats` are not used): the runs of
+/// [`run_lab`], in its order, without rendering or writing anything.
+pub fn simulate_lab(cfg: &LabConfig) -> Result<Vec<LabRun>, LabError> {
+    cfg.vehicle.validate()?;
+    cfg.ratios.validate()?;
+    let v = &cfg.vehicle;
+    let methods = [
+        Method::Euler { dt: cfg.euler_dt },
+        Method::Ode45(cfg.ode45.clone()),
+    ];
+    let model1 = Quad1d::new(v, cfg.g);
+    let model2 = Quad2d::new(v, cfg.g);
+    let mut runs = Vec::new();
+    for mode in FlightMode::LAB {
+        let s = Schedule::single(mode, 5.0);
+        runs.extend(open_loop(cfg, &methods, 1, mode.name(), &model1, "1D", s)?);
+    }
+    let s = Schedule::single(FlightMode::Hover, 5.0);
+    runs.extend(open_loop(cfg, &methods, 2, "hover", &model2, "2D", s)?);
+    let s = Schedule::ascend_hover_descend(5.0);
+    runs.extend(open_loop(cfg, &methods, 3, "schedule", &model1, "1D", s)?);
+    runs.extend(closed_loop_exercise3(cfg, &methods)?);
+    Ok(runs)
 }
 
 /// Flies `model` open loop through `schedule` from rest at the origin with each method.
@@ -500,8 +514,9 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
     out
 }
 
-/// The `info` struct of a run's MAT-file: what the run is, its columns, the vehicle and g.
-fn info(cfg: &LabConfig, run: &LabRun) -> MatValue {
+/// The `info` struct of a lab run's MAT-file (docs/spec/lab.md): the run, its model, method and
+/// parameters.
+pub fn info(cfg: &LabConfig, run: &LabRun) -> MatValue {
     let tr = &run.traj;
     let states = tr
         .columns
