@@ -99,6 +99,13 @@ impl Solution {
         &self.y
     }
 
+    /// Takes the output rows out of the solution, `(t, y)` with `y` row-major as in
+    /// [`Solution::y_flat`], without copying them; afterwards the solution has no rows, but keeps
+    /// its statistics, events, warnings and dense output.
+    pub fn take_rows(&mut self) -> (Vec<f64>, Vec<f64>) {
+        (std::mem::take(&mut self.t), std::mem::take(&mut self.y))
+    }
+
     /// Iterates over the state rows.
     pub fn rows(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
         self.y.chunks_exact(self.dim)
