@@ -194,8 +194,9 @@ pub struct Command<T> {
     pub omega: [T; 4],
 }
 
+/// The cross product a × b.
 #[inline(always)]
-fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
+pub(crate) fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
@@ -253,15 +254,31 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let moments: [T; 3] =
         std::array::from_fn(|i| inertia[i] * (-(c.kp_att * e_r[i]) - c.kd_att * e_w[i]) + gyro[i]);
     let wrench = [thrust, moments[0], moments[1], moments[2]];
-    let omega = std::array::from_fn(|i| {
-        let row = c.to_thrusts[i];
-        let f = (row[0] * wrench[0] + row[1] * wrench[1] + row[2] * wrench[2] + row[3] * wrench[3])
-            .max(zero);
-        (f * c.inv_k_f).sqrt().max(c.omega_min).min(c.omega_max)
-    });
+    let omega = motor_speeds(&c.to_thrusts, c.inv_k_f, c.omega_min, c.omega_max, &wrench);
     Command {
         thrust,
         moments,
         omega,
     }
+}
+
+/// Motor speeds [rad/s] for a wanted `wrench` [T, τx, τy, τz] (N, N·m): per-motor thrusts
+/// `to_thrusts`·wrench (the inverse mixer, row-major), each clamped at zero (a rotor cannot
+/// pull), then ω_i = sqrt(F_i·`inv_k_f`) clamped to [`omega_min`, `omega_max`] — the last step
+/// of [`command`], shared with the inner loops of `control::inner`.
+#[inline(always)]
+pub fn motor_speeds<T: Real>(
+    to_thrusts: &[[T; 4]; 4],
+    inv_k_f: T,
+    omega_min: T,
+    omega_max: T,
+    wrench: &[T; 4],
+) -> [T; 4] {
+    let zero = T::splat(0.0);
+    std::array::from_fn(|i| {
+        let row = to_thrusts[i];
+        let f = (row[0] * wrench[0] + row[1] * wrench[1] + row[2] * wrench[2] + row[3] * wrench[3])
+            .max(zero);
+        (f * inv_k_f).sqrt().max(omega_min).min(omega_max)
+    })
 }

@@ -100,6 +100,38 @@ pub enum Width {
     Baseline,
 }
 
+/// The instructions a [`Width`] asks for, as this CPU has them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// AVX-512F, 8 lanes.
+    Avx512,
+    /// AVX2, 4 lanes.
+    Avx2,
+    /// The target's baseline, 4 lanes.
+    Baseline,
+}
+
+impl Isa {
+    /// The lanes per group.
+    pub(crate) fn lanes(self) -> usize {
+        match self {
+            Isa::Avx512 => 8,
+            Isa::Avx2 | Isa::Baseline => 4,
+        }
+    }
+}
+
+impl Width {
+    /// What this width runs on this CPU (detected at run time).
+    pub(crate) fn isa(self) -> Isa {
+        match self {
+            Width::Avx512 if has_avx512() => Isa::Avx512,
+            Width::Auto | Width::Avx512 | Width::Avx2 if has_avx2() => Isa::Avx2,
+            _ => Isa::Baseline,
+        }
+    }
+}
+
 fn has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
@@ -144,11 +176,8 @@ pub fn simulate_3d_batch_in(
 ) -> Result<Vec<bool>, BatchError> {
     batchable(flights, method)?;
     let mut ok = vec![true; flights.len()];
-    let (n, avx512, avx2) = match width {
-        Width::Avx512 if has_avx512() => (8, true, false),
-        Width::Auto | Width::Avx512 | Width::Avx2 => (4, false, has_avx2()),
-        Width::Baseline => (4, false, false),
-    };
+    let isa = width.isa();
+    let (n, avx512, avx2) = (isa.lanes(), isa == Isa::Avx512, isa == Isa::Avx2);
     for (k, group) in flights.chunks(n).enumerate() {
         let first = k * n;
         let mut emit = |lane: usize, t: f64, x: &[f64], u: &[f64; 4]| row(first + lane, t, x, u);
@@ -197,7 +226,7 @@ unsafe fn group_avx2(g: &[Flight3d], m: &Method, emit: &mut impl Emit, ok: &mut 
 
 /// Lane `i` of each flight's value `f`; lanes past the group repeat its last flight.
 #[inline(always)]
-fn gather<const N: usize, S>(items: &[S], f: impl Fn(&S) -> f64) -> Lanes<N> {
+pub(crate) fn gather<const N: usize, S>(items: &[S], f: impl Fn(&S) -> f64) -> Lanes<N> {
     Lanes::from_fn(|i| f(&items[i.min(items.len() - 1)]))
 }
 
@@ -229,27 +258,7 @@ fn fly_lanes<const N: usize, const D: usize>(
     let count = flights.len();
     let plants: Vec<Plant<f64>> = flights.iter().map(|f| *f.model.plant()).collect();
     let ctrls: Vec<Se3<f64>> = flights.iter().map(|f| f.controller.se3()).collect();
-    let p0 = plants[0];
-    let plant: Plant<Lanes<N>> = Plant {
-        inv_mass: gather(&plants, |p| p.inv_mass),
-        inertia: std::array::from_fn(|j| gather(&plants, |p| p.inertia[j])),
-        inv_inertia: std::array::from_fn(|j| gather(&plants, |p| p.inv_inertia[j])),
-        g: gather(&plants, |p| p.g),
-        k_f: gather(&plants, |p| p.k_f),
-        k_m: gather(&plants, |p| p.k_m),
-        rotors: std::array::from_fn(|i| {
-            std::array::from_fn(|j| gather(&plants, |p| p.rotors[i][j]))
-        }),
-        inv_tau_m: gather(&plants, |p| p.inv_tau_m),
-        omega_min: gather(&plants, |p| p.omega_min),
-        omega_max: gather(&plants, |p| p.omega_max),
-        drag: std::array::from_fn(|j| gather(&plants, |p| p.drag[j])),
-        motor_lag: p0.motor_lag,
-        drag_on: p0.drag_on,
-        // The contact rule inside the right-hand side, lane by lane (`fly` applies the same
-        // rule around the model's free-flight derivative).
-        ground: flights[0].ground == Ground::On,
-    };
+    let plant: Plant<Lanes<N>> = plant_lanes(&plants, flights[0].ground == Ground::On);
     let ctrl: Se3<Lanes<N>> = Se3 {
         kp_pos: std::array::from_fn(|j| gather(&ctrls, |c| c.kp_pos[j])),
         kd_pos: std::array::from_fn(|j| gather(&ctrls, |c| c.kd_pos[j])),
@@ -276,7 +285,6 @@ fn fly_lanes<const N: usize, const D: usize>(
         Method::Rk4 { dt } => (*dt, false),
         Method::Ode45(_) => unreachable!("batchable() admits fixed steps only"),
     };
-    let zero = Lanes::<N>::splat(0.0);
     // The targets of all lanes at time t of segment seg (one evaluation when the flights
     // share their reference).
     let targets = |seg: usize, t: f64| -> Target<Lanes<N>> {
@@ -308,27 +316,7 @@ fn fly_lanes<const N: usize, const D: usize>(
             }
         }
     };
-    /// y = x + a·k, element by element.
-    #[inline(always)]
-    fn axpy<const N: usize>(y: &mut [Lanes<N>], x: &[Lanes<N>], a: f64, k: &[Lanes<N>]) {
-        let (x, k) = (flat(x), flat(k));
-        for (i, yi) in flat_mut(y).iter_mut().enumerate() {
-            *yi = x[i] + a * k[i];
-        }
-    }
-    // (A function, not a closure: a closure would be compiled without the caller's target
-    // features.)
-    #[inline(always)]
-    fn rhs<const N: usize, const D: usize>(
-        p: &Plant<Lanes<N>>,
-        s: &[Lanes<N>; D],
-        u: &[Lanes<N>; 4],
-        ds: &mut [Lanes<N>; D],
-    ) {
-        deriv(p, s, u, ds);
-    }
-    let (mut k1, mut k2, mut k3, mut k4, mut ys) =
-        ([zero; D], [zero; D], [zero; D], [zero; D], [zero; D]);
+    let mut work = Rk4Work::new();
     let nseg = bounds.len() - 1;
     for seg in 0..nseg {
         let (start, end) = (bounds[seg], bounds[seg + 1]);
@@ -353,37 +341,11 @@ fn fly_lanes<const N: usize, const D: usize>(
             let h = (t1 - t) / steps as f64;
             for _ in 0..steps {
                 if euler {
-                    rhs(&plant, &x, &u, &mut k1);
-                    for (xi, ki) in flat_mut(&mut x).iter_mut().zip(flat(&k1)) {
-                        *xi += h * ki;
-                    }
+                    euler_step(&plant, &mut x, &u, h, &mut work);
                 } else {
-                    // The arithmetic of `quadsim_ode::rk4_step`, lane by lane.
-                    let half = 0.5 * h;
-                    rhs(&plant, &x, &u, &mut k1);
-                    axpy(&mut ys, &x, half, &k1);
-                    rhs(&plant, &ys, &u, &mut k2);
-                    axpy(&mut ys, &x, half, &k2);
-                    rhs(&plant, &ys, &u, &mut k3);
-                    axpy(&mut ys, &x, h, &k3);
-                    rhs(&plant, &ys, &u, &mut k4);
-                    let sixth = h / 6.0;
-                    let (a, b, c, d) = (flat(&k1), flat(&k2), flat(&k3), flat(&k4));
-                    for (i, xi) in flat_mut(&mut x).iter_mut().enumerate() {
-                        *xi += sixth * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
-                    }
+                    rk4_step(&plant, &mut x, &u, h, &mut work);
                 }
-                // The projection of fixed-step methods (`fly`'s: onto the ground, then the
-                // quaternion).
-                if plant.ground {
-                    let below = zero.gt(x[CONTACT.z]);
-                    if <Lanes<N> as Real>::any(below) {
-                        for &i in std::iter::once(&CONTACT.z).chain(CONTACT.stop) {
-                            x[i] = Real::select(below, zero, x[i]);
-                        }
-                    }
-                }
-                normalize(&mut x[QUAT]);
+                project(&plant, &mut x);
             }
             // A flight whose state is no longer finite has failed (its derivative was not).
             let mut bad = [false; N];
@@ -406,4 +368,131 @@ fn fly_lanes<const N: usize, const D: usize>(
             record(&live, end, &x, &u);
         }
     }
+}
+
+/// The 3D model's numbers of `plants`, one per lane (lanes past them repeat the last), with
+/// the ground's contact rule inside the right-hand side where `ground` is set (`fly` applies
+/// the same rule around the model's free-flight derivative). The structure flags (motor lag,
+/// drag) are the first plant's.
+#[inline(always)]
+pub(crate) fn plant_lanes<const N: usize>(plants: &[Plant<f64>], ground: bool) -> Plant<Lanes<N>> {
+    let p0 = plants[0];
+    Plant {
+        inv_mass: gather(plants, |p| p.inv_mass),
+        inertia: std::array::from_fn(|j| gather(plants, |p| p.inertia[j])),
+        inv_inertia: std::array::from_fn(|j| gather(plants, |p| p.inv_inertia[j])),
+        g: gather(plants, |p| p.g),
+        k_f: gather(plants, |p| p.k_f),
+        k_m: gather(plants, |p| p.k_m),
+        rotors: std::array::from_fn(|i| {
+            std::array::from_fn(|j| gather(plants, |p| p.rotors[i][j]))
+        }),
+        inv_tau_m: gather(plants, |p| p.inv_tau_m),
+        omega_min: gather(plants, |p| p.omega_min),
+        omega_max: gather(plants, |p| p.omega_max),
+        drag: std::array::from_fn(|j| gather(plants, |p| p.drag[j])),
+        motor_lag: p0.motor_lag,
+        drag_on: p0.drag_on,
+        ground,
+    }
+}
+
+/// The stages and the intermediate state of one RK4 step in lanes (forward Euler uses the
+/// first stage only).
+pub(crate) struct Rk4Work<const N: usize, const D: usize> {
+    k: [[Lanes<N>; D]; 4],
+    ys: [Lanes<N>; D],
+}
+
+impl<const N: usize, const D: usize> Rk4Work<N, D> {
+    /// Zeroed buffers.
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        let zero = [Lanes::<N>::splat(0.0); D];
+        Rk4Work {
+            k: [zero; 4],
+            ys: zero,
+        }
+    }
+}
+
+/// y = x + a·k, element by element.
+#[inline(always)]
+fn axpy<const N: usize>(y: &mut [Lanes<N>], x: &[Lanes<N>], a: f64, k: &[Lanes<N>]) {
+    let (x, k) = (flat(x), flat(k));
+    for (i, yi) in flat_mut(y).iter_mut().enumerate() {
+        *yi = x[i] + a * k[i];
+    }
+}
+
+// (Functions, not closures: a closure would be compiled without the caller's target features.)
+#[inline(always)]
+fn rhs<const N: usize, const D: usize>(
+    p: &Plant<Lanes<N>>,
+    s: &[Lanes<N>; D],
+    u: &[Lanes<N>; 4],
+    ds: &mut [Lanes<N>; D],
+) {
+    deriv(p, s, u, ds);
+}
+
+/// One forward-Euler step of size `h` of the plant `p` under the held command `u`, in place:
+/// the arithmetic of `quadsim_ode::euler_step`, lane by lane.
+#[inline(always)]
+pub(crate) fn euler_step<const N: usize, const D: usize>(
+    p: &Plant<Lanes<N>>,
+    x: &mut [Lanes<N>; D],
+    u: &[Lanes<N>; 4],
+    h: f64,
+    w: &mut Rk4Work<N, D>,
+) {
+    let k1 = &mut w.k[0];
+    rhs(p, x, u, k1);
+    for (xi, ki) in flat_mut(x).iter_mut().zip(flat(k1)) {
+        *xi += h * ki;
+    }
+}
+
+/// One classical RK4 step of size `h` of the plant `p` under the held command `u`, in place:
+/// the arithmetic of `quadsim_ode::rk4_step`, lane by lane.
+#[inline(always)]
+pub(crate) fn rk4_step<const N: usize, const D: usize>(
+    p: &Plant<Lanes<N>>,
+    x: &mut [Lanes<N>; D],
+    u: &[Lanes<N>; 4],
+    h: f64,
+    w: &mut Rk4Work<N, D>,
+) {
+    let [k1, k2, k3, k4] = &mut w.k;
+    let ys = &mut w.ys;
+    let half = 0.5 * h;
+    rhs(p, x, u, k1);
+    axpy(ys, x, half, k1);
+    rhs(p, ys, u, k2);
+    axpy(ys, x, half, k2);
+    rhs(p, ys, u, k3);
+    axpy(ys, x, h, k3);
+    rhs(p, ys, u, k4);
+    let sixth = h / 6.0;
+    let (a, b, c, d) = (flat(k1), flat(k2), flat(k3), flat(k4));
+    for (i, xi) in flat_mut(x).iter_mut().enumerate() {
+        *xi += sixth * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
+    }
+}
+
+/// The projection of fixed-step methods, `fly`'s: a state below the ground (with the plant's
+/// ground on) is put on it with its velocities and rates stopped, then the quaternion is
+/// normalised.
+#[inline(always)]
+pub(crate) fn project<const N: usize, const D: usize>(p: &Plant<Lanes<N>>, x: &mut [Lanes<N>; D]) {
+    let zero = Lanes::<N>::splat(0.0);
+    if p.ground {
+        let below = zero.gt(x[CONTACT.z]);
+        if <Lanes<N> as Real>::any(below) {
+            for &i in std::iter::once(&CONTACT.z).chain(CONTACT.stop) {
+                x[i] = Real::select(below, zero, x[i]);
+            }
+        }
+    }
+    normalize(&mut x[QUAT]);
 }
