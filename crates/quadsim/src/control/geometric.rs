@@ -265,7 +265,7 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
 /// Motor speeds [rad/s] for a wanted `wrench` [T, τx, τy, τz] (N, N·m): per-motor thrusts
 /// `to_thrusts`·wrench (the inverse mixer, row-major), each clamped at zero (a rotor cannot
 /// pull), then ω_i = sqrt(F_i·`inv_k_f`) clamped to [`omega_min`, `omega_max`] — the last step
-/// of [`command`], shared with the inner loops of `control::inner`.
+/// of [`command`], shared with the inner loops of [`crate::control::inner`].
 #[inline(always)]
 pub fn motor_speeds<T: Real>(
     to_thrusts: &[[T; 4]; 4],
