@@ -487,6 +487,48 @@ mod tests {
     }
 
     #[test]
+    fn the_gyroscopic_moment_is_cancelled() {
+        // Spinning at ω = (0.5, −1, 2): both laws add ω × Jω, written out here.
+        let v = Vehicle::crazyflie();
+        let g = InnerGains::default();
+        let c = Inner::new(&v, Layout::X, g);
+        let m = Mixer::new(&v, Layout::X);
+        let mut x = Quad3d::new(&v, G, Layout::X, false).rest_state([0.0; 3], 0.0);
+        let w = [0.5, -1.0, 2.0];
+        x[RATES].copy_from_slice(&w);
+        let (jx, jy, jz) = (v.ixx, v.iyy, v.izz);
+        let gyro = [
+            (jz - jy) * w[1] * w[2],
+            (jx - jz) * w[2] * w[0],
+            (jy - jx) * w[0] * w[1],
+        ];
+        let t = v.mass * G;
+        let wd = [0.1, 0.2, 0.3];
+        let cmd = inner_command(&c, ActionLevel::ThrustRates, &x, &[t, wd[0], wd[1], wd[2]]);
+        let wr = m.wrench(&crate::model::Thrusts(cmd.map(|w| v.k_f * w * w)));
+        let j = [jx, jy, jz];
+        for i in 0..3 {
+            let want = j[i] * g.rate[i] * (wd[i] - w[i]) + gyro[i];
+            assert!(
+                (wr[i + 1] - want).abs() < 1e-12,
+                "axis {i}: {} vs {want}",
+                wr[i + 1]
+            );
+        }
+        // Level and commanded level: e_R = 0, τ = −kd·Jω + ω × Jω.
+        let cmd = inner_command(&c, ActionLevel::ThrustAttitude, &x, &[t, 0.0, 0.0, 0.0]);
+        let wr = m.wrench(&crate::model::Thrusts(cmd.map(|w| v.k_f * w * w)));
+        for i in 0..3 {
+            let want = -j[i] * g.kd_att * w[i] + gyro[i];
+            assert!(
+                (wr[i + 1] - want).abs() < 1e-12,
+                "axis {i}: {} vs {want}",
+                wr[i + 1]
+            );
+        }
+    }
+
+    #[test]
     fn keys_round_trip() {
         for l in ActionLevel::ALL {
             assert_eq!(ActionLevel::from_key(l.key()), Some(l));

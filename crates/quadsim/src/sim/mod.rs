@@ -13,10 +13,13 @@
 //! fixed-step methods project after each step; landings are inelastic stops.
 //!
 //! [`batch`] flies many closed-loop 3D flights side by side in SIMD lanes, bitwise the rows
-//! [`fly`] gives each.
+//! [`fly`] gives each. [`vector`] steps many 3D quadrotors one action period at a time under
+//! inner loops, in SIMD lanes, for a reinforcement-learning vector environment, bitwise what
+//! [`fly`] computes for each.
 
 pub mod batch;
 mod integrate;
+pub mod vector;
 
 use quadsim_ode::{FixedMethod, FixedStepper, Ode45Options, OdeError, Stepper};
 
