@@ -258,3 +258,11 @@ def sweep(
             path, dest, samples=samples, seed=seed, jobs=jobs, keep=keep, progress=progress
         )
         return SweepResult(d, keep_files=out is not None)
+
+
+# `gymnasium.make("quadsim/Hover-v0")` works once quadsim.gym is imported; where gymnasium is
+# already loaded, importing quadsim registers the environments too (gymnasium itself is not
+# imported here: it is an optional dependency and slow to import).
+if "gymnasium" in __import__("sys").modules:
+    from . import gym as _gym  # noqa: F401
+

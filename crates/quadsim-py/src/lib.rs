@@ -10,6 +10,7 @@
 mod errors;
 mod ode;
 mod sim;
+mod vector;
 
 use pyo3::prelude::*;
 
@@ -27,6 +28,7 @@ fn _quadsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     ode::register(m)?;
     sim::register(m)?;
+    vector::register(m)?;
     m.add_function(wrap_pyfunction!(_cli, m)?)?;
     Ok(())
 }
