@@ -29,6 +29,12 @@
 //!   a one-thread rayon pool) and over all cores with rayon, alternating `--repeat` times;
 //!   reports integration steps per second and the parallel efficiency (all-core rate)/(threads
 //!   × single-thread rate);
+//! - `vector`: the RL vector environment's kernel (`sim::vector`): 4096 Crazyflies (motor
+//!   lag on, ground on, masses ±5 % per env), actions of collective thrust and body rates
+//!   ([`ActionLevel::ThrustRates`]) at 100 Hz, physics at 500 Hz (5 RK4 steps per action), one
+//!   second of flight (100 steps of all envs in one call each) on one thread (and over all
+//!   cores with rayon, 512 envs per task), instructions set by `QS_WIDTH` as for `batch`;
+//!   reports env steps (actions) and RK4 steps per second;
 //! - `ode_solvers`: lab1d, arenstorf and flight3d with `ode_solvers`' Dopri5 at the same
 //!   tolerances (three lines, `"tool":"ode_solvers"`);
 //! - `horizon`: the flight3d circle flown for 1 … 100 s with ode45 and with RK4 at 2 ms (one
@@ -43,7 +49,7 @@
 //! Each case prints one JSON line on stdout:
 //! `{"case":..., "median_s":..., "evals":..., "end_error":..., "steps":...}` (the median wall time
 //! of `--repeat` in-process runs, derivative evaluations and accepted steps of one run; `NaN`
-//! where a value does not exist). `batch` adds the single-thread and all-core rates.
+//! where a value does not exist). `batch` and `vector` add the single-thread and all-core rates.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -51,11 +57,12 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use ode_solvers::{Dopri5, OutputType, SVector, System};
-use quadsim::control::{Geometric, GeometricGains, Timing};
+use quadsim::control::{ActionLevel, Geometric, GeometricGains, Timing};
 use quadsim::model::{Dynamics, Ground, Layout, Quad1d, Quad3d, Thrusts, Vehicle, G};
 use quadsim::ode::{ode45, AbsTol, Ode45Options};
 use quadsim::reference::{Reference, Waypoint};
 use quadsim::sim::batch::{lanes, simulate_3d_batch_in, Flight3d, Width};
+use quadsim::sim::vector::{VectorEnvs, VectorSpec};
 use quadsim::sim::{fly, Method};
 
 /// What one case reports.
@@ -329,12 +336,7 @@ fn batch(repeat: usize) -> Result<Report, String> {
         })
         .collect();
     // QS_WIDTH=avx512|avx2|baseline picks the instructions (to compare them).
-    let width = match std::env::var("QS_WIDTH").as_deref() {
-        Ok("avx512") => Width::Avx512,
-        Ok("avx2") => Width::Avx2,
-        Ok("baseline") => Width::Baseline,
-        _ => Width::Auto,
-    };
+    let width = width_from_env();
     let lanes_chunk = |chunk: &[Flight3d]| -> Result<f64, String> {
         let mut z = vec![0.0; chunk.len()];
         simulate_3d_batch_in(width, chunk, &method, |i, _t, x, _u| z[i] = x[2])
@@ -431,6 +433,129 @@ fn batch(repeat: usize) -> Result<Report, String> {
             if width == Width::Avx512 { 8 } else { lanes() },
             rate_all / (threads as f64 * rate1),
             lrate_all / (threads as f64 * lrate1),
+        ),
+    })
+}
+
+/// The instructions `QS_WIDTH=avx512|avx2|baseline` asks for (default the library's choice).
+fn width_from_env() -> Width {
+    match std::env::var("QS_WIDTH").as_deref() {
+        Ok("avx512") => Width::Avx512,
+        Ok("avx2") => Width::Avx2,
+        Ok("baseline") => Width::Baseline,
+        _ => Width::Auto,
+    }
+}
+
+/// Envs of the `vector` case.
+const VECTOR_N: usize = 4096;
+/// Action periods of one `vector` run (1 s at 100 Hz).
+const VECTOR_PERIODS: usize = 100;
+/// Envs per rayon task in the all-core `vector` run.
+const VECTOR_CHUNK: usize = 512;
+
+fn vector(repeat: usize) -> Result<Report, String> {
+    let spec = VectorSpec {
+        level: ActionLevel::ThrustRates,
+        ..VectorSpec::default()
+    };
+    let mut env = VectorEnvs::new(spec, VECTOR_N).map_err(|e| format!("vector: {e}"))?;
+    let nominal = env.spec().vehicle.clone();
+    for i in 0..VECTOR_N {
+        let mut v = nominal.clone();
+        v.mass *= 1.0 + 0.05 * (0.37 * i as f64).sin();
+        env.set_plant(i, &v).map_err(|e| format!("vector: {e}"))?;
+    }
+    let dim = env.dim();
+    let x0: Vec<f64> = (0..VECTOR_N)
+        .flat_map(|i| {
+            let s = i as f64;
+            env.rest_state([0.1 * (0.53 * s).cos(), 0.1 * (0.71 * s).sin(), 1.0])
+        })
+        .collect();
+    // Hover thrust with small body rates, different per env.
+    let hover = env.hover_action();
+    let actions: Vec<f64> = (0..VECTOR_N)
+        .flat_map(|i| {
+            let s = i as f64;
+            [
+                hover[0] * (1.0 + 0.05 * (0.29 * s).cos()),
+                0.2 * (0.61 * s).sin(),
+                0.2 * (0.43 * s).cos(),
+                0.1 * (0.17 * s).sin(),
+            ]
+        })
+        .collect();
+    let width = width_from_env();
+    let single = |width: Width| -> Result<Vec<f64>, String> {
+        let mut x = x0.clone();
+        let mut ok = vec![false; VECTOR_N];
+        for _ in 0..VECTOR_PERIODS {
+            env.step_in(width, 0, &mut x, &actions, &mut ok)
+                .map_err(|e| format!("vector: {e}"))?;
+        }
+        if ok.iter().all(|&o| o) {
+            Ok(x)
+        } else {
+            Err("vector: an env's state turned non-finite".into())
+        }
+    };
+    let all = || -> Result<Vec<f64>, String> {
+        let mut x = x0.clone();
+        for _ in 0..VECTOR_PERIODS {
+            x.par_chunks_mut(VECTOR_CHUNK * dim)
+                .zip(actions.par_chunks(VECTOR_CHUNK * 4))
+                .enumerate()
+                .try_for_each(|(k, (x, a))| {
+                    let mut ok = [false; VECTOR_CHUNK];
+                    let ok = &mut ok[..a.len() / 4];
+                    env.step_in(width, k * VECTOR_CHUNK, x, a, ok)
+                        .map_err(|e| format!("vector: {e}"))?;
+                    ok.iter()
+                        .all(|&o| o)
+                        .then_some(())
+                        .ok_or_else(|| "vector: an env's state turned non-finite".to_string())
+                })?;
+        }
+        Ok(x)
+    };
+    // Every width and the all-core run give the same bits.
+    let x1 = single(width)?;
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    if bits(&x1) != bits(&single(Width::Baseline)?) || bits(&x1) != bits(&all()?) {
+        return Err("vector: widths or threads disagree".into());
+    }
+    let (mut t1, mut t_all) = (Vec::new(), Vec::new());
+    for _ in 0..repeat {
+        let start = Instant::now();
+        std::hint::black_box(single(width)?);
+        t1.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        std::hint::black_box(all()?);
+        t_all.push(start.elapsed().as_secs_f64());
+    }
+    let (single_s, all_s) = (median(&mut t1), median(&mut t_all));
+    let env_steps = (VECTOR_N * VECTOR_PERIODS) as f64;
+    let rk4_steps = env_steps * env.substeps() as f64;
+    let threads = rayon::current_num_threads();
+    Ok(Report {
+        median_s: single_s,
+        evals: 4.0 * rk4_steps,
+        end_error: f64::NAN,
+        steps: rk4_steps,
+        extra: format!(
+            ",\"envs\":{VECTOR_N},\"level\":\"{}\",\"substeps\":{},\"lanes\":{},\
+             \"env_steps_per_s_single\":{:e},\"rk4_steps_per_s_single\":{:e},\
+             \"threads\":{threads},\"all_s\":{all_s:e},\"env_steps_per_s_all\":{:e},\
+             \"rk4_steps_per_s_all\":{:e},\"parallel_efficiency\":{:.4}",
+            env.spec().level.key(),
+            env.substeps(),
+            if width == Width::Avx512 { 8 } else { lanes() },
+            env_steps / single_s,
+            rk4_steps / single_s,
+            env_steps / all_s,
+            rk4_steps / all_s,
+            single_s / (threads as f64 * all_s),
         ),
     })
 }
@@ -565,7 +690,7 @@ fn num(v: f64) -> String {
 }
 
 fn main() -> ExitCode {
-    let usage = "usage: bench_cases lab1d|arenstorf|flight3d|flight3d_zoh|flight3d_rhs|batch|ode_solvers|horizon [--repeat N]";
+    let usage = "usage: bench_cases lab1d|arenstorf|flight3d|flight3d_zoh|flight3d_rhs|batch|vector|ode_solvers|horizon [--repeat N]";
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(case) = args.first() else {
         eprintln!("{usage}");
@@ -608,6 +733,7 @@ fn main() -> ExitCode {
         "flight3d_zoh" => flight3d_zoh(repeat.unwrap_or(20)),
         "flight3d_rhs" => flight3d_rhs(repeat.unwrap_or(20)),
         "batch" => batch(repeat.unwrap_or(3)),
+        "vector" => vector(repeat.unwrap_or(5)),
         _ => {
             eprintln!("{usage}");
             return ExitCode::from(2);
