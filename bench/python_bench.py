@@ -146,11 +146,51 @@ def part_controller(repeat, results):
     print(f"| built-in geometric controller | {1e3 * rs:.1f} ms | {row['us_per_tick_builtin']:.2f} µs |")
 
 
+def crazyflow(python, repeat, results):
+    """Crazyflow's vector environment (bench/crazyflow_env.py) with the interpreter that has
+    it, alternating with quadsim's at the same sizes; the ratios at equal size."""
+    import os
+    import subprocess
+
+    from quadsim.gym import bench as gym_bench
+
+    python = python or sys.executable
+    script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "crazyflow_env.py")
+    probe = subprocess.run([python, "-c", "import crazyflow"], capture_output=True)
+    if probe.returncode != 0:
+        print("\n(crazyflow is not installed for " + python + ": its part is skipped)", file=sys.stderr)
+        return
+    sizes = (1, 64, 1024, 4096)
+    rows = []
+    for integrator in ("rk4", "euler"):
+        cf = {n: [] for n in sizes}
+        for _ in range(repeat):  # alternate: Crazyflow at every size, then quadsim at every size
+            out = subprocess.run([python, script, "--sizes", ",".join(map(str, sizes)), "--repeat", "1", "--integrator", integrator], capture_output=True, text=True, check=True)
+            for line in out.stdout.splitlines():
+                r = json.loads(line)
+                cf[r["num_envs"]].append(r["env_steps_per_s"])
+        for n in sizes:
+            qs = []
+            for _ in range(repeat):
+                tmp = []
+                gym_bench.run(1, tmp, quick=True, sizes=(n,), attitude=True, quiet=True)
+                qs.append(tmp[0]["env_steps_per_s"])
+            row = {"part": "crazyflow_vs_quadsim", "integrator": integrator, "num_envs": n, "crazyflow_env_steps_per_s": statistics.median(cf[n]), "quadsim_env_steps_per_s": statistics.median(qs)}
+            row["ratio"] = row["quadsim_env_steps_per_s"] / row["crazyflow_env_steps_per_s"]
+            results.append(row)
+            rows.append(row)
+    print("\n| envs | Crazyflow integrator | Crazyflow env-steps/s | quadsim env-steps/s (thrust_attitude) | quadsim / Crazyflow |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['num_envs']} | {r['integrator']} | {r['crazyflow_env_steps_per_s']:.3g} | {r['quadsim_env_steps_per_s']:.3g} | {r['ratio']:.1f}× |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
     ap.add_argument("--json", help="append the results as JSON lines to this file")
     ap.add_argument("--parts", default="ode,controller,gym", help="comma-separated parts to run")
+    ap.add_argument("--crazyflow-python", help="an interpreter with crazyflow installed (default: this one, if it has it)")
     a = ap.parse_args()
     repeat = 3 if a.quick else 11
     results = []
@@ -166,6 +206,7 @@ def main():
             print(f"\n(gym part skipped: {e})", file=sys.stderr)
         else:
             gym_bench.run(repeat, results, quick=a.quick)
+            crazyflow(a.crazyflow_python, 3 if a.quick else 5, results)
     for r in results:
         print(json.dumps(r))
     if a.json:
