@@ -167,6 +167,8 @@ def crazyflow(python, repeat, results):
         for _ in range(repeat):  # alternate: Crazyflow at every size, then quadsim at every size
             out = subprocess.run([python, script, "--sizes", ",".join(map(str, sizes)), "--repeat", "1", "--integrator", integrator], capture_output=True, text=True, check=True)
             for line in out.stdout.splitlines():
+                if not line.startswith("{"):
+                    continue  # MuJoCo's warnings
                 r = json.loads(line)
                 cf[r["num_envs"]].append(r["env_steps_per_s"])
         for n in sizes:

@@ -27,6 +27,8 @@ pub struct VectorKernel {
     envs: VectorEnvs,
     nominal: Vehicle,
     threads: usize,
+    /// Physical actions of `step_observe` (num_envs × 4), allocated once.
+    scratch: Vec<f64>,
 }
 
 #[pymethods]
@@ -70,10 +72,12 @@ impl VectorKernel {
             Some(t) => t,
             None => rayon::current_num_threads(),
         };
+        let scratch = vec![0.0; 4 * envs.len()];
         Ok(VectorKernel {
             envs,
             nominal,
             threads,
+            scratch,
         })
     }
 
@@ -226,6 +230,111 @@ impl VectorKernel {
         r.map_err(value_error)
     }
 
+    /// One env-step of every env in one pass per chunk of envs, in place, with the GIL released:
+    /// the normalised actions `actions` (num_envs × 4, float32) are clipped to [−1, 1] and
+    /// scaled, `offset + scale·a` (physical units; a NaN stays NaN and is not flown), the
+    /// states advance one action period (`step`), then `obs`, `reward`, `terminated` and
+    /// `distance` are written as `observe` writes them against the reference `p_ref`, `v_ref`
+    /// of the step's end.
+    #[pyo3(signature = (states, actions, ok, offset, scale, p_ref, v_ref, obs, reward, terminated, distance, max_distance, min_cos_tilt))]
+    #[allow(clippy::too_many_arguments)]
+    fn step_observe(
+        &mut self,
+        py: Python<'_>,
+        mut states: PyReadwriteArray2<'_, f64>,
+        actions: PyReadonlyArray2<'_, f32>,
+        mut ok: PyReadwriteArray1<'_, bool>,
+        offset: [f64; 4],
+        scale: [f64; 4],
+        p_ref: PyReadonlyArray2<'_, f64>,
+        v_ref: PyReadonlyArray2<'_, f64>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut reward: PyReadwriteArray1<'_, f64>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut distance: PyReadwriteArray1<'_, f64>,
+        max_distance: f64,
+        min_cos_tilt: f64,
+    ) -> PyResult<()> {
+        let n = self.envs.len();
+        let dim = self.envs.dim();
+        let contiguous =
+            |what: &str| PyValueError::new_err(format!("{what} must be a C-contiguous array"));
+        let x = states.as_slice_mut().map_err(|_| contiguous("states"))?;
+        let a = actions
+            .as_slice()
+            .map_err(|_| contiguous("actions (float32)"))?;
+        let okv = ok.as_slice_mut().map_err(|_| contiguous("ok"))?;
+        let pr = p_ref.as_slice().map_err(|_| contiguous("p_ref"))?;
+        let vr = v_ref.as_slice().map_err(|_| contiguous("v_ref"))?;
+        let o = obs.as_slice_mut().map_err(|_| contiguous("obs"))?;
+        let rw = reward.as_slice_mut().map_err(|_| contiguous("reward"))?;
+        let te = terminated
+            .as_slice_mut()
+            .map_err(|_| contiguous("terminated"))?;
+        let di = distance
+            .as_slice_mut()
+            .map_err(|_| contiguous("distance"))?;
+        if x.len() != n * dim
+            || a.len() != n * 4
+            || okv.len() != n
+            || pr.len() != n * 3
+            || vr.len() != n * 3
+            || o.len() != n * 18
+            || rw.len() != n
+            || te.len() != n
+            || di.len() != n
+        {
+            return Err(PyValueError::new_err(format!(
+                "step_observe: states must be {n} × {dim}, actions {n} × 4, p_ref and v_ref {n} × 3, obs {n} × 18, ok, reward, terminated and distance {n} values"
+            )));
+        }
+        let b = Bounds {
+            max_distance,
+            min_cos_tilt,
+        };
+        let envs = &self.envs;
+        let phys = &mut self.scratch;
+        let per = if self.threads == 1 || n < SERIAL_BELOW {
+            n
+        } else {
+            n.div_ceil(self.threads).div_ceil(8) * 8
+        };
+        let r = py.detach(|| {
+            x.par_chunks_mut(per * dim)
+                .zip(a.par_chunks(per * 4))
+                .zip(phys.par_chunks_mut(per * 4))
+                .zip(okv.par_chunks_mut(per))
+                .zip(o.par_chunks_mut(per * 18))
+                .zip(rw.par_chunks_mut(per))
+                .zip(te.par_chunks_mut(per))
+                .zip(di.par_chunks_mut(per))
+                .enumerate()
+                .try_for_each(|(k, (((((((x, a), ph), okc), o), rw), te), di))| {
+                    for (p, v) in ph.chunks_exact_mut(4).zip(a.chunks_exact(4)) {
+                        for j in 0..4 {
+                            p[j] = offset[j] + scale[j] * f64::from(v[j]).clamp(-1.0, 1.0);
+                        }
+                    }
+                    let first = k * per;
+                    envs.step(first, x, ph, okc)?;
+                    for j in 0..okc.len() {
+                        let i = first + j;
+                        let (r, t, d) = observe_one(
+                            &x[j * dim..(j + 1) * dim],
+                            &pr[i * 3..i * 3 + 3],
+                            &vr[i * 3..i * 3 + 3],
+                            okc[j],
+                            &b,
+                            &mut o[j * 18..(j + 1) * 18],
+                        );
+                        (rw[j], te[j], di[j]) = (r, t, d);
+                    }
+                    Ok::<(), quadsim::sim::vector::VectorError>(())
+                })
+        });
+        r.map_err(value_error)
+    }
+
     /// Observations, rewards and terminations of every env (or of the envs `index`), in place:
     /// `obs` (num_envs × 18, float32) gets p − p_ref (3), v − v_ref (3), the rotation matrix body
     /// → world row by row (9) and the body rates (3), each clipped to ±100; `reward` gets
@@ -362,15 +471,21 @@ fn observe_one(
     let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let dist = norm(&ep);
     let reward = 1.0 - dist - 0.1 * norm(&ev) - 0.05 * norm(&rates);
-    let values = ep.iter().chain(&ev).chain(&r).chain(&rates);
-    let finite = ok && x.iter().all(|v| v.is_finite());
-    for (o, v) in obs.iter_mut().zip(values) {
-        // Within the observation space's bounds (`OBS_BOUND`), zero for a failed env.
-        *o = if finite {
-            v.clamp(-OBS_BOUND, OBS_BOUND) as f32
-        } else {
-            0.0
-        };
+    let finite = ok && x.iter().fold(true, |f, v| f & v.is_finite());
+    let obs: &mut [f32; 18] = obs.try_into().expect("18 observations per env");
+    if finite {
+        let clip = |v: f64| v.clamp(-OBS_BOUND, OBS_BOUND) as f32;
+        for j in 0..3 {
+            obs[j] = clip(ep[j]);
+            obs[3 + j] = clip(ev[j]);
+            obs[15 + j] = clip(rates[j]);
+        }
+        for j in 0..9 {
+            obs[6 + j] = r[j] as f32;
+        }
+    } else {
+        // Zero for a failed env.
+        obs.fill(0.0);
     }
     let terminated = !finite || dist > b.max_distance || r[8] < b.min_cos_tilt || x[2] <= 0.0;
     (if finite { reward } else { 0.0 }, terminated, dist)

@@ -223,6 +223,11 @@ class _Core:
         spec.update(_check_randomize(randomize or {}))
         self.randomize = spec
         self.randomizes_vehicle = any(k in _VEHICLE_KEYS for k in spec)
+        # Uniform draws in one call (the common case), the others one by one.
+        self._uniform = [k for k, v in spec.items() if isinstance(v, dict) and "uniform" in v]
+        self._lo = np.array([spec[k]["uniform"][0] for k in self._uniform], dtype=float)
+        self._hi = np.array([spec[k]["uniform"][1] for k in self._uniform], dtype=float)
+        self._other = [k for k in spec if k not in self._uniform]
         dim = self.kernel.dim
         self.states = np.zeros((n, dim))
         self.rest = self.kernel.rest_state([0.0, 0.0, 0.0])
@@ -231,6 +236,16 @@ class _Core:
         self.goal = np.tile(CENTER, (n, 1))
         self.actions = np.zeros((n, 4))
         self.zeros3 = np.zeros((n, 3))
+        # Physical action = offset + scale·clip(a, −1, 1) (the module's docs).
+        if action_level == "motor_speeds":
+            self.offset = [self.w_hover] * 4
+            self.scale = [self.w_hover] * 4
+        elif action_level == "thrust_rates":
+            self.offset = [self.mg, 0.0, 0.0, 0.0]
+            self.scale = [self.mg, self.max_rate, self.max_rate, self.max_rate]
+        else:
+            self.offset = [self.mg, 0.0, 0.0, 0.0]
+            self.scale = [self.mg, self.max_tilt, self.max_tilt, math.pi]
         self.obs = np.zeros((n, 18), dtype=np.float32)
         self.reward = np.zeros(n)
         self.terminated = np.zeros(n, dtype=bool)
@@ -262,7 +277,13 @@ class _Core:
             self.goal[idx] = CENTER + rng.uniform(-GOAL_BOX, GOAL_BOX, (k, 3))
         else:
             self.goal[idx] = CENTER
-        draw = {key: _draw(spec, rng, k) for key, spec in self.randomize.items()}
+        draw = {}
+        if self._uniform:
+            u = rng.uniform(self._lo, self._hi, (k, len(self._uniform)))
+            for j, key in enumerate(self._uniform):
+                draw[key] = u[:, j]
+        for key in self._other:
+            draw[key] = _draw(self.randomize[key], rng, k)
         if self.randomizes_vehicle:
             cols = {}
             for key, name in _VEHICLE_KEYS.items():
@@ -290,21 +311,17 @@ class _Core:
         x[:, 2] = np.maximum(x[:, 2], 0.0)  # never below the ground
         self.states[idx] = x
 
-    def physical(self, action: np.ndarray) -> np.ndarray:
-        """Normalised actions (n × 4, clipped to [−1, 1]) in physical units."""
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        out = self.actions
-        if self.level == "motor_speeds":
-            np.multiply(self.w_hover, 1.0 + a, out=out)
-        else:
-            out[:, 0] = self.mg * (1.0 + a[:, 0])
-            if self.level == "thrust_rates":
-                np.multiply(self.max_rate, a[:, 1:], out=out[:, 1:])
-            else:
-                np.multiply(self.max_tilt, a[:, 1:3], out=out[:, 1:3])
-                out[:, 3] = math.pi * a[:, 3]
-        # A NaN survives clipping: the kernel refuses it and the env terminates.
-        return out
+    def step(self, actions: np.ndarray):
+        """One env-step of every env (normalised float32 actions, n × 4): the physics, then the
+        observations, rewards and terminations, in one call into Rust. Copies."""
+        self.steps += 1
+        p_ref, v_ref = self.reference()
+        self.kernel.step_observe(
+            self.states, actions, self.ok, self.offset, self.scale, p_ref, v_ref,
+            self.obs, self.reward, self.terminated, self.distance, self.max_distance, MIN_COS_TILT,
+        )
+        truncated = (self.steps >= self.max_steps) & ~self.terminated
+        return self.obs.copy(), self.reward.copy(), self.terminated.copy(), truncated, self.distance.copy()
 
     def outcome(self, index: Optional[np.ndarray] = None):
         """Observations, rewards, terminations, truncations and distances of every env (of the
@@ -391,13 +408,10 @@ class QuadrotorVectorEnv(VectorEnv):
 
     def step(self, actions):
         c = self._core
-        a = np.asarray(actions, dtype=np.float32)
+        a = np.ascontiguousarray(actions, dtype=np.float32)
         if a.shape != (self.num_envs, 4):
             raise ValueError(f"actions must be ({self.num_envs}, 4), got {a.shape}")
-        phys = c.physical(a)
-        c.kernel.step(c.states, phys, c.ok)
-        c.steps += 1
-        obs, reward, terminated, truncated, _ = c.outcome()
+        obs, reward, terminated, truncated, _ = c.step(a)
         resetting = np.flatnonzero(self._autoreset)
         if len(resetting):
             c.reset_envs(resetting, self._np_random)
@@ -445,10 +459,10 @@ class QuadrotorEnv(gymnasium.Env):
 
     def step(self, action):
         c = self._core
-        a = np.asarray(action, dtype=np.float32).reshape(1, 4)
-        c.kernel.step(c.states, c.physical(a), c.ok)
-        c.steps += 1
-        obs, reward, terminated, truncated, dist = c.outcome()
+        a = np.ascontiguousarray(action, dtype=np.float32)
+        if a.size != 4:
+            raise ValueError(f"the action must have 4 values, got {a.size}")
+        obs, reward, terminated, truncated, dist = c.step(a.reshape(1, 4))
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), {"distance": float(dist[0])}
 
 
