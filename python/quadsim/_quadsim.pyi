@@ -158,3 +158,85 @@ def sweep(
 ) -> Dict[str, Any]: ...
 def _toml_text(d: Dict[str, Any]) -> str: ...
 def _cli(argv: List[str]) -> int: ...
+
+class VectorKernel:
+    """N 3D quadrotors under an inner loop, stepped one action period at a time in SIMD lanes
+    (the physics of ``quadsim.gym``; see ``quadsim::sim::vector`` in the Rust library)."""
+
+    def __init__(
+        self,
+        n: int,
+        *,
+        vehicle: str = "crazyflie",
+        level: str = "thrust_rates",
+        physics_hz: float = 500.0,
+        action_hz: float = 100.0,
+        motor_lag: bool = True,
+        ground: bool = True,
+        g: float = 9.81,
+        threads: Optional[int] = None,
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def substeps(self) -> int: ...
+    @property
+    def period(self) -> float: ...
+    @property
+    def level(self) -> str: ...
+    @property
+    def threads(self) -> int: ...
+    def nominal(self) -> Dict[str, Any]: ...
+    def rest_state(self, position: Sequence[float]) -> npt.NDArray[np.float64]: ...
+    def hover_action(self) -> List[float]: ...
+    def set_plants(
+        self,
+        index: npt.NDArray[np.int64],
+        mass: npt.NDArray[np.float64],
+        ixx: npt.NDArray[np.float64],
+        iyy: npt.NDArray[np.float64],
+        izz: npt.NDArray[np.float64],
+        k_f: npt.NDArray[np.float64],
+        motor_time_constant: npt.NDArray[np.float64],
+    ) -> None: ...
+    def step(
+        self,
+        states: npt.NDArray[np.float64],
+        actions: npt.NDArray[np.float64],
+        ok: npt.NDArray[np.bool_],
+    ) -> None:
+        """Advance every env one action period in place (physical actions)."""
+    def step_observe(
+        self,
+        states: npt.NDArray[np.float64],
+        actions: npt.NDArray[np.float32],
+        ok: npt.NDArray[np.bool_],
+        offset: Sequence[float],
+        scale: Sequence[float],
+        p_ref: npt.NDArray[np.float64],
+        v_ref: npt.NDArray[np.float64],
+        obs: npt.NDArray[np.float32],
+        reward: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        distance: npt.NDArray[np.float64],
+        max_distance: float,
+        min_cos_tilt: float,
+    ) -> None:
+        """One env-step: scale the normalised actions, step, observe, in one call."""
+    def observe(
+        self,
+        states: npt.NDArray[np.float64],
+        p_ref: npt.NDArray[np.float64],
+        v_ref: npt.NDArray[np.float64],
+        ok: npt.NDArray[np.bool_],
+        obs: npt.NDArray[np.float32],
+        reward: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        distance: npt.NDArray[np.float64],
+        max_distance: float,
+        min_cos_tilt: float,
+        index: Optional[npt.NDArray[np.int64]] = None,
+    ) -> None:
+        """Observations, rewards and terminations of every env (or of ``index``)."""

@@ -139,6 +139,60 @@ impl VectorKernel {
         self.envs.hover_action()
     }
 
+    /// New start states for the envs `index`, in place in `states`: env `index[j]` starts at
+    /// `start[j]` [m] plus `draws[j]`, whose 12 columns are the offsets of position [m],
+    /// velocity [m/s], attitude (roll, pitch, yaw in degrees, Z-Y-X) and body rates [rad/s],
+    /// with the motors (when they are states) at the nominal hover speed and z kept ≥ 0.
+    fn reset_rows(
+        &self,
+        mut states: PyReadwriteArray2<'_, f64>,
+        index: PyReadonlyArray1<'_, i64>,
+        start: PyReadonlyArray2<'_, f64>,
+        draws: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<()> {
+        let n = self.envs.len();
+        let dim = self.envs.dim();
+        let x = states
+            .as_slice_mut()
+            .map_err(|_| PyValueError::new_err("states must be a C-contiguous float64 array"))?;
+        let index = index.as_array();
+        let k = index.len();
+        let st = start
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("start must be a C-contiguous float64 array"))?;
+        let d = draws
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("draws must be a C-contiguous float64 array"))?;
+        if x.len() != n * dim || st.len() != k * 3 || d.len() != k * 12 {
+            return Err(PyValueError::new_err(format!(
+                "reset_rows: states must be {n} × {dim}, start {k} × 3 and draws {k} × 12"
+            )));
+        }
+        let rest = self.envs.rest_state([0.0; 3]);
+        for (j, &i) in index.iter().enumerate() {
+            let i = usize::try_from(i).ok().filter(|&i| i < n).ok_or_else(|| {
+                PyValueError::new_err(format!("reset_rows: env {i} does not exist"))
+            })?;
+            let row = &mut x[i * dim..(i + 1) * dim];
+            let dj = &d[j * 12..(j + 1) * 12];
+            row.copy_from_slice(&rest);
+            for c in 0..3 {
+                row[c] = st[j * 3 + c] + dj[c];
+                row[3 + c] = dj[3 + c];
+                row[10 + c] = dj[9 + c];
+            }
+            row[2] = row[2].max(0.0);
+            // q = qz(yaw)·qy(pitch)·qx(roll).
+            let half = |deg: f64| (deg.to_radians() / 2.0).sin_cos();
+            let ((sr, cr), (sp, cp), (sy, cy)) = (half(dj[6]), half(dj[7]), half(dj[8]));
+            row[6] = cy * cp * cr + sy * sp * sr;
+            row[7] = cy * cp * sr - sy * sp * cr;
+            row[8] = cy * sp * cr + sy * cp * sr;
+            row[9] = sy * cp * cr - cy * sp * sr;
+        }
+        Ok(())
+    }
+
     /// Sets the plants of envs `index` (domain randomisation): the nominal vehicle with these
     /// masses [kg], inertias [kg·m²], kF [N/(rad/s)²] and motor time constants [s].
     #[allow(clippy::too_many_arguments)]

@@ -100,9 +100,11 @@ _VEHICLE_KEYS = {
     "vehicle.k_f": "kF_N_per_rad2_s2",
     "vehicle.motor_time_constant": "motor_time_constant_s",
 }
-_INITIAL_KEYS = {
+# The start's offsets in the order VectorKernel.reset_rows takes them.
+_START_KEYS = [
     f"initial.{name}[{i}]" for name in ("position", "velocity", "attitude_deg", "body_rates") for i in range(3)
-}
+]
+_INITIAL_KEYS = set(_START_KEYS)
 
 
 def _check_randomize(randomize: Dict[str, Any]) -> Dict[str, Any]:
@@ -154,22 +156,6 @@ def _draw(spec: Any, rng: np.random.Generator, n: int) -> np.ndarray:
         x[bad] = rng.normal(m, sd, int(bad.sum()))
         bad = (x < lo) | (x > hi)
     return x
-
-
-def _quaternion_zyx(roll, pitch, yaw):
-    """q = qz(yaw)·qy(pitch)·qx(roll), (qw, qx, qy, qz), arrays."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.stack(
-        [
-            cy * cp * cr + sy * sp * sr,
-            cy * cp * sr - sy * sp * cr,
-            cy * sp * cr + sy * cp * sr,
-            sy * cp * cr - cy * sp * sr,
-        ],
-        axis=-1,
-    )
 
 
 class _Core:
@@ -228,6 +214,10 @@ class _Core:
         self._lo = np.array([spec[k]["uniform"][0] for k in self._uniform], dtype=float)
         self._hi = np.array([spec[k]["uniform"][1] for k in self._uniform], dtype=float)
         self._other = [k for k in spec if k not in self._uniform]
+        # Where the uniform draws go among the start's offsets.
+        self._uni_js = [j for j, k in enumerate(self._uniform) if k in _INITIAL_KEYS]
+        self._uni_cols = [_START_KEYS.index(self._uniform[j]) for j in self._uni_js]
+        self._other_start = [(j, k) for j, k in enumerate(_START_KEYS) if k in self._other]
         dim = self.kernel.dim
         self.states = np.zeros((n, dim))
         self.rest = self.kernel.rest_state([0.0, 0.0, 0.0])
@@ -278,9 +268,9 @@ class _Core:
         else:
             self.goal[idx] = CENTER
         draw = {}
-        if self._uniform:
-            u = rng.uniform(self._lo, self._hi, (k, len(self._uniform)))
-            for j, key in enumerate(self._uniform):
+        u = rng.uniform(self._lo, self._hi, (k, len(self._uniform))) if self._uniform else None
+        for j, key in enumerate(self._uniform):
+            if key in _VEHICLE_KEYS:
                 draw[key] = u[:, j]
         for key in self._other:
             draw[key] = _draw(self.randomize[key], rng, k)
@@ -301,27 +291,39 @@ class _Core:
             self.states[idx] = state
             return
         start, _ = self.reference()
-        g = lambda name, i: draw.get(f"initial.{name}[{i}]", np.zeros(k))  # noqa: E731
-        x = np.tile(self.rest, (k, 1))
-        x[:, 0:3] = start[idx] + np.stack([g("position", i) for i in range(3)], axis=-1)
-        x[:, 3:6] = np.stack([g("velocity", i) for i in range(3)], axis=-1)
-        att = np.radians(np.stack([g("attitude_deg", i) for i in range(3)], axis=-1))
-        x[:, 6:10] = _quaternion_zyx(att[:, 0], att[:, 1], att[:, 2])
-        x[:, 10:13] = np.stack([g("body_rates", i) for i in range(3)], axis=-1)
-        x[:, 2] = np.maximum(x[:, 2], 0.0)  # never below the ground
-        self.states[idx] = x
+        d = np.zeros((k, 12))
+        if self._uni_js:
+            d[:, self._uni_cols] = u[:, self._uni_js]
+        for j, key in self._other_start:
+            d[:, j] = draw[key]
+        self.kernel.reset_rows(self.states, np.asarray(idx, dtype=np.int64), np.ascontiguousarray(start[idx]), d)
 
     def step(self, actions: np.ndarray):
         """One env-step of every env (normalised float32 actions, n × 4): the physics, then the
-        observations, rewards and terminations, in one call into Rust. Copies."""
+        observations, rewards and terminations, in one call into Rust. Returns new arrays."""
         self.steps += 1
         p_ref, v_ref = self.reference()
+        # Fresh outputs every step (np.empty costs nothing until Rust writes them): the arrays a
+        # step returns are never overwritten by a later step.
+        n = self.n
+        self.obs = np.empty((n, 18), dtype=np.float32)
+        self.reward = np.empty(n)
+        self.terminated = np.empty(n, dtype=bool)
+        self.distance = np.empty(n)
         self.kernel.step_observe(
             self.states, actions, self.ok, self.offset, self.scale, p_ref, v_ref,
             self.obs, self.reward, self.terminated, self.distance, self.max_distance, MIN_COS_TILT,
         )
         truncated = (self.steps >= self.max_steps) & ~self.terminated
-        return self.obs.copy(), self.reward.copy(), self.terminated.copy(), truncated, self.distance.copy()
+        return self.obs, self.reward, self.terminated, truncated, self.distance
+
+    def observe_envs(self, index: np.ndarray) -> None:
+        """Recomputes the buffers' rows of the envs `index` (after their reset)."""
+        p_ref, v_ref = self.reference()
+        self.kernel.observe(
+            self.states, p_ref, v_ref, self.ok, self.obs, self.reward, self.terminated,
+            self.distance, self.max_distance, MIN_COS_TILT, index,
+        )
 
     def outcome(self, index: Optional[np.ndarray] = None):
         """Observations, rewards, terminations, truncations and distances of every env (of the
@@ -415,13 +417,12 @@ class QuadrotorVectorEnv(VectorEnv):
         resetting = np.flatnonzero(self._autoreset)
         if len(resetting):
             c.reset_envs(resetting, self._np_random)
-            o2, *_ = c.outcome(resetting)
-            obs[resetting] = o2[resetting]
+            c.observe_envs(resetting)  # their first observation
             reward[resetting] = 0.0
             terminated[resetting] = False
             truncated[resetting] = False
         self._autoreset = terminated | truncated
-        return obs, reward.astype(np.float64), terminated, truncated, {}
+        return obs, reward, terminated, truncated, {}
 
     def close(self, **kwargs):
         pass
