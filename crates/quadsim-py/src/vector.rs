@@ -371,18 +371,7 @@ impl VectorKernel {
                     }
                     let first = k * per;
                     envs.step(first, x, ph, okc)?;
-                    for j in 0..okc.len() {
-                        let i = first + j;
-                        let (r, t, d) = observe_one(
-                            &x[j * dim..(j + 1) * dim],
-                            &pr[i * 3..i * 3 + 3],
-                            &vr[i * 3..i * 3 + 3],
-                            okc[j],
-                            &b,
-                            &mut o[j * 18..(j + 1) * 18],
-                        );
-                        (rw[j], te[j], di[j]) = (r, t, d);
-                    }
+                    observe_rows(x, dim, first, pr, vr, okc, &b, o, rw, te, di);
                     Ok::<(), quadsim::sim::vector::VectorError>(())
                 })
         });
@@ -464,29 +453,7 @@ impl VectorKernel {
             }
             return Ok(());
         }
-        let per = n.div_ceil(self.threads).max(SERIAL_BELOW);
-        py.detach(|| {
-            o.par_chunks_mut(per * 18)
-                .zip(rw.par_chunks_mut(per))
-                .zip(te.par_chunks_mut(per))
-                .zip(di.par_chunks_mut(per))
-                .enumerate()
-                .for_each(|(k, (((o, rw), te), di))| {
-                    let first = k * per;
-                    for j in 0..rw.len() {
-                        let i = first + j;
-                        let (r, t, d) = observe_one(
-                            &x[i * dim..(i + 1) * dim],
-                            &pr[i * 3..i * 3 + 3],
-                            &vr[i * 3..i * 3 + 3],
-                            okv[i],
-                            &b,
-                            &mut o[j * 18..(j + 1) * 18],
-                        );
-                        (rw[j], te[j], di[j]) = (r, t, d);
-                    }
-                })
-        });
+        py.detach(|| observe_rows(x, dim, 0, pr, vr, okv, &b, o, rw, te, di));
         Ok(())
     }
 }
@@ -543,6 +510,35 @@ fn observe_one(
     }
     let terminated = !finite || dist > b.max_distance || r[8] < b.min_cos_tilt || x[2] <= 0.0;
     (if finite { reward } else { 0.0 }, terminated, dist)
+}
+
+/// [`observe_one`] for the contiguous envs `first..first + ok.len()`: `x` and the outputs hold
+/// just those envs' rows, `p_ref` and `v_ref` every env's.
+#[allow(clippy::too_many_arguments)]
+fn observe_rows(
+    x: &[f64],
+    dim: usize,
+    first: usize,
+    p_ref: &[f64],
+    v_ref: &[f64],
+    ok: &[bool],
+    b: &Bounds,
+    obs: &mut [f32],
+    reward: &mut [f64],
+    terminated: &mut [bool],
+    distance: &mut [f64],
+) {
+    for j in 0..ok.len() {
+        let i = first + j;
+        (reward[j], terminated[j], distance[j]) = observe_one(
+            &x[j * dim..(j + 1) * dim],
+            &p_ref[i * 3..i * 3 + 3],
+            &v_ref[i * 3..i * 3 + 3],
+            ok[j],
+            b,
+            &mut obs[j * 18..(j + 1) * 18],
+        );
+    }
 }
 
 /// The bound of every observation component: positions and velocities in m and m/s, rates in
