@@ -98,16 +98,16 @@ def run(
     ``reference`` a dict with ``pos``, ``vel``, ``acc`` (world frame, m, m/s, m/s²), ``yaw``
     (rad), ``yaw_rate`` (rad/s) and ``segment``. It returns four motor speeds [rad/s] for the
     3D model, four motor thrusts (or one total thrust) [N] for the 1D and 2D models. An
-    exception it raises propagates with its traceback.
+    exception it raises propagates with its traceback. With ``out``, the run's files are the
+    scenario's, with the MAT-file's ``params.controller`` set to ``"python"``.
     """
     value, is_path = _scenario_arg(scenario)
+    out = None if out is None else os.fspath(out)
     if controller is not None:
-        if out is not None:
-            raise ValueError("out= is not available with a Python controller; use save_mat")
-        return _quadsim.fly_python(value, is_path, controller, rate_hz)
+        return _quadsim.fly_python(value, is_path, controller, rate_hz, out)
     if rate_hz is not None:
         raise ValueError("rate_hz= applies to a Python controller (controller=)")
-    return _quadsim.run(value, is_path, None if out is None else os.fspath(out))
+    return _quadsim.run(value, is_path, out)
 
 
 def check(scenario: Scenario) -> str:

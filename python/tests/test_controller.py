@@ -135,3 +135,16 @@ def test_ctrl_c_interrupts_a_long_flight():
             quadsim.run(scenario(hold=3e4, rate=100, dt=0.01), controller=lambda t, x, ref: [HOVER] * 4)
     finally:
         t.cancel()
+
+
+def test_a_python_controllers_run_writes_the_scenarios_files(tmp_path):
+    scipy_io = pytest.importorskip("scipy.io")
+    r = quadsim.run(scenario(), controller=lambda t, x, ref: [HOVER] * 4, out=tmp_path / "out")
+    names = sorted(os.path.basename(f) for f in r.files)
+    assert "py_controller.mat" in names and "py_controller.csv" in names
+    assert any(n.endswith(".png") for n in names)
+    m = scipy_io.loadmat(tmp_path / "out" / "py_controller.mat")
+    assert np.array_equal(m["x"], r.x) and np.array_equal(m["u"], r.u)
+    assert m["params"]["controller"][0, 0][0] == "python"
+    r.save_mat(tmp_path / "again.mat")
+    assert (tmp_path / "again.mat").read_bytes() == (tmp_path / "out" / "py_controller.mat").read_bytes()

@@ -20,7 +20,7 @@ use quadsim::lab::{self as qlab, LabConfig};
 use quadsim::model::{quad3d, Column, Dynamics, Quad1d, Quad2d, Thrusts, Vehicle};
 use quadsim::reference::ThrustRatios;
 use quadsim::report::figure::Format;
-use quadsim::report::mat::{Layout, TrajectoryMat};
+use quadsim::report::mat::{Layout, MatValue, TrajectoryMat};
 use quadsim::report::{DataFormat, RunInfo};
 use quadsim::scenario::{ModelChoice, Scenario};
 use quadsim::sim::{fly, Flight, SimError};
@@ -336,6 +336,30 @@ fn run_result(
     files: Vec<PathBuf>,
 ) -> PyResult<RunResult> {
     let params = quadsim::scenario::run::params(&s, &traj);
+    run_result_with(py, s, traj, files, params)
+}
+
+/// The `params` struct of a flight with a Python controller: the scenario's, its controller
+/// named "python".
+fn python_params(s: &Scenario, traj: &Trajectory) -> MatValue {
+    let mut params = quadsim::scenario::run::params(s, traj);
+    if let MatValue::Struct(fields) = &mut params {
+        for (name, value) in fields.iter_mut() {
+            if name == "controller" {
+                *value = MatValue::text("python");
+            }
+        }
+    }
+    params
+}
+
+fn run_result_with(
+    py: Python<'_>,
+    s: Scenario,
+    traj: Trajectory,
+    files: Vec<PathBuf>,
+    params: MatValue,
+) -> PyResult<RunResult> {
     RunResult::new(
         py,
         traj,
@@ -753,13 +777,14 @@ fn speeds_of(v: &[f64]) -> Option<[f64; 4]> {
 /// Flies the scenario with the Python `controller` in place of its own, at `rate_hz` (default:
 /// the scenario's `controller.rate_hz`), on the same flight loop, ground contact and outputs.
 #[pyfunction]
-#[pyo3(signature = (scenario, is_path, controller, rate_hz=None))]
+#[pyo3(signature = (scenario, is_path, controller, rate_hz=None, out=None))]
 pub fn fly_python(
     py: Python<'_>,
     scenario: &Bound<'_, PyAny>,
     is_path: bool,
     controller: Bound<'_, PyAny>,
     rate_hz: Option<f64>,
+    out: Option<PathBuf>,
 ) -> PyResult<RunResult> {
     if !controller.is_callable() {
         return Err(PyTypeError::new_err(format!(
@@ -821,7 +846,26 @@ pub fn fly_python(
         return Err(e);
     }
     let traj = r.map_err(|e| sim_error(&e))?;
-    run_result(py, s, traj, vec![])
+    let params = python_params(&s, &traj);
+    let mut files = Vec::new();
+    if let Some(dir) = out {
+        // The files `quadsim run` writes, with the controller named "python".
+        let description = format!("quadsim run {} (Python controller)", s.name);
+        let run = RunInfo {
+            stem: &s.name,
+            description: &description,
+            params: &params,
+        };
+        let figures = quadsim::scenario::run::figures(&s, &traj);
+        let output = |e: quadsim::report::OutputError| PyOSError::new_err(e.to_string());
+        let rendered = py
+            .detach(|| quadsim::report::run_files(&run, &traj, &figures, &s.formats))
+            .map_err(output)?;
+        files = quadsim::report::write_all(&dir, &rendered).map_err(output)?;
+    }
+    let mut r = run_result_with(py, s, traj, files, params)?;
+    r.description = format!("quadsim run {} (Python controller)", r.name);
+    Ok(r)
 }
 
 /// Flies `s` with `model` and the Python controller `c`; returns the flight's result and the
