@@ -53,6 +53,11 @@ def test_registered_envs_pass_gymnasiums_checker(env_id):
     assert env.action_space.shape == (4,) and env.action_space.dtype == np.float32
 
 
+def test_make_imports_the_module_itself():
+    env = gymnasium.make("quadsim.gym:quadsim/Circle-v0")
+    assert env.reset(seed=1)[0].shape == (18,)
+
+
 def test_vector_env_spaces_and_make_vec():
     env = qg.QuadrotorVectorEnv(5)
     assert env.single_observation_space.shape == (18,)
