@@ -222,3 +222,12 @@ def test_console_script_runs_every_subcommand(tmp_path):
     p = cli("run", "/nonexistent.toml", check=False)
     assert p.returncode == 1 and "cannot read" in p.stderr
     assert cli("bogus", check=False).returncode == 2
+
+
+def test_console_script_ends_quietly_on_a_closed_pipe():
+    # `quadsim vehicles | head -0`: SIGPIPE ends it, as command-line tools end (no panic).
+    p = subprocess.Popen([quadsim_command(), "vehicles"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait() == -signal.SIGPIPE, err
+    assert "panicked" not in err and "PanicException" not in err, err

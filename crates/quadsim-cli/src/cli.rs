@@ -480,6 +480,20 @@ fn vehicles() {
     }
 }
 
+/// Restores SIGPIPE's default action (end the process), as command-line tools have it: Rust
+/// programs ignore SIGPIPE, so a write to a closed pipe (`quadsim vehicles | head -1`) is an
+/// error, which `println!` turns into a panic. Call it first thing in a process that is the
+/// command line (the binary, the Python package's console script).
+pub fn default_sigpipe() {
+    #[cfg(unix)]
+    #[allow(unsafe_code)]
+    // SAFETY: `signal` with SIG_DFL only changes the disposition of SIGPIPE for this process;
+    // no Rust state depends on it, and no handler is installed.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Runs the command line `args` (the first is the program's name, as in `std::env::args_os`)
 /// and returns the process's exit code. clap prints help and version itself and ends the
 /// process with 0, or with 2 on bad usage.

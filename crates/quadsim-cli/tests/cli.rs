@@ -30,3 +30,23 @@ fn unknown_argument_is_bad_usage() {
     let e = String::from_utf8(out.stderr).unwrap();
     assert!(e.contains("--no-such-flag"), "{e}");
 }
+
+#[test]
+fn a_closed_output_pipe_ends_the_command_quietly() {
+    // `quadsim vehicles | head -0`: the reader is gone before the first line is written. Rust
+    // ignores SIGPIPE, so without the default restored println! panics (exit 101, a backtrace
+    // on stderr); with it the process ends by SIGPIPE, silently, as command-line tools do.
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .arg("vehicles")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("quadsim starts");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("quadsim ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.signal(), Some(13), "{:?}: {stderr}", out.status);
+}

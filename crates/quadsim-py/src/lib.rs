@@ -15,10 +15,11 @@ mod vector;
 use pyo3::prelude::*;
 
 /// Runs the `quadsim` command line with `argv` (the program name first) and returns its exit
-/// code. For the `quadsim` console script: it may end the process (`--help`, bad usage), and it
-/// installs its own signal handlers for sweeps.
+/// code. For the `quadsim` console script: it may end the process (`--help`, bad usage, a closed
+/// output pipe), and it installs its own signal handlers for sweeps.
 #[pyfunction]
 fn _cli(py: Python<'_>, argv: Vec<String>) -> u8 {
+    quadsim_cli::cli::default_sigpipe();
     py.detach(|| quadsim_cli::cli::main_with(argv))
 }
 
