@@ -16,6 +16,7 @@ pub mod figure;
 mod glyphs;
 pub mod layouts;
 pub mod mat;
+pub mod matread;
 #[cfg(feature = "figures")]
 mod render;
 
