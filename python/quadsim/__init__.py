@@ -158,13 +158,15 @@ def lab(
     hover: Optional[float] = None,
     descend: Optional[float] = None,
     formats: Optional[Sequence[str]] = None,
+    roll_deg: float = 0.0,
 ) -> LabResult:
     """Run the lab's three exercises (forward Euler and ode45) and return every run as arrays.
 
     Files (figures, ``.mat``, ``.csv``) are written only when ``out`` is given, exactly as
     ``quadsim lab --out OUT`` writes them. The options are the command's: ``vehicle``,
     ``euler_dt`` [s] or ``euler_steps`` (per 5 s), the thrust ratios ``ascend``, ``hover``,
-    ``descend`` (multiples of the weight), figure ``formats`` (``"png"``, ``"svg"``).
+    ``descend`` (multiples of the weight), figure ``formats`` (``"png"``, ``"svg"``), and
+    exercise 2's initial roll ``roll_deg`` [deg] (``--roll``).
     """
     d = _quadsim.lab(
         None if out is None else os.fspath(out),
@@ -175,6 +177,7 @@ def lab(
         hover=hover,
         descend=descend,
         formats=None if formats is None else list(formats),
+        roll_deg=roll_deg,
     )
     return LabResult(d)
 

@@ -150,6 +150,7 @@ def lab(
     hover: Optional[float] = None,
     descend: Optional[float] = None,
     formats: Optional[List[str]] = None,
+    roll_deg: float = 0.0,
 ) -> Dict[str, Any]: ...
 def sweep(
     path: str,

@@ -154,6 +154,18 @@ def test_lab_arrays_match_the_analytic_euler_and_exact_solutions(tmp_path):
         quadsim.lab(ascend=0.5)
 
 
+def test_lab_initial_roll_follows_the_tilted_thrust():
+    import math
+
+    lab = quadsim.lab(roll_deg=10.0)
+    r = lab["exercise2_hover_ode45"]
+    ay = -9.81 * math.sin(math.radians(10.0))
+    assert r.x[0, 2] == math.radians(10.0)
+    assert r.x[-1, 0] == pytest.approx(ay * 12.5, rel=1e-10)
+    with pytest.raises(ValueError, match="between -90 and 90"):
+        quadsim.lab(roll_deg=95.0)
+
+
 def test_lab_with_out_writes_its_files(tmp_path):
     lab = quadsim.lab(tmp_path / "lab", formats=["png"])
     assert len(lab.files) == 12 * 2 + 6 + 2  # .mat + .csv per run, 2 figures per exercise...

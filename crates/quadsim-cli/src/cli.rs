@@ -151,6 +151,11 @@ struct LabArgs {
     /// Descend thrust as a multiple of the weight m·g (0 to < 1).
     #[arg(long, value_name = "RATIO", default_value_t = ThrustRatios::default().descend, allow_negative_numbers = true, value_parser = |s: &str| ratio(s, |r, v| r.descend = v))]
     descend: f64,
+    /// Exercise 2's initial roll φ0 [deg], between -90 and 90 (default 0: level). The thrust
+    /// stays equal on both sides, so the roll stays and the tilted thrust moves the 2D
+    /// quadcopter sideways while it sinks.
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true, value_parser = roll)]
+    roll: f64,
 }
 
 /// The most forward-Euler steps per 5 s the lab takes: its twelve runs hold 40 values per step
@@ -164,6 +169,18 @@ fn number(s: &str) -> Result<f64, String> {
     s.trim()
         .parse::<f64>()
         .map_err(|_| format!("'{s}' is not a number"))
+}
+
+/// `--roll`: a finite angle strictly between -90° and 90° (a usage error otherwise).
+fn roll(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v.is_finite() && v.abs() < 90.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "the initial roll must lie strictly between -90 and 90 degrees, got {s}"
+        ))
+    }
 }
 
 fn euler_dt(s: &str) -> Result<f64, String> {
@@ -239,6 +256,7 @@ fn lab(args: LabArgs) -> Result<()> {
             descend: args.descend,
         },
         formats,
+        initial_roll_deg: args.roll,
         ..LabConfig::default()
     };
     let report = run_lab(&cfg)?;

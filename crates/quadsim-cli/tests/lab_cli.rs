@@ -119,6 +119,53 @@ fn options_change_what_is_written() {
     assert!(stdout.contains("z = 61.312500 m"), "{stdout}");
 }
 
+/// The last row of a lab CSV, as numbers.
+fn last_row(path: &Path) -> Vec<f64> {
+    let text = fs::read_to_string(path).unwrap();
+    text.lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn an_initial_roll_moves_exercise_2_as_the_tilted_thrust_says() {
+    // Hover thrust m·g tilted by φ0, equal on both sides (so φ stays): ÿ = −g·sin φ0,
+    // z̈ = g·(cos φ0 − 1). ode45 integrates a quadratic exactly (to rounding); forward Euler
+    // with N steps of dt gives a·dt²·N(N−1)/2.
+    let (_guard, out) = temp_dir("roll");
+    let o = quadsim(&[
+        "lab",
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "png",
+        "--roll",
+        "-12.5",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let g = 9.81f64;
+    let phi = (-12.5f64).to_radians();
+    let (ay, az) = (-g * phi.sin(), g * (phi.cos() - 1.0));
+    // Rows: t, y, z, φ, vy, vz, ωφ.
+    let ode = last_row(&out.join("exercise2_hover_ode45.csv"));
+    assert!((ode[1] - ay * 12.5).abs() < 1e-9, "{ode:?}");
+    assert!((ode[2] - az * 12.5).abs() < 1e-9, "{ode:?}");
+    assert_eq!(ode[3], phi);
+    let eul = last_row(&out.join("exercise2_hover_euler.csv"));
+    let n = 100.0;
+    assert!(
+        (eul[1] - ay * 0.0025 * n * (n - 1.0) / 2.0).abs() < 1e-9,
+        "{eul:?}"
+    );
+    assert!((eul[4] - ay * 5.0).abs() < 1e-9);
+    // Exercise 1 is unchanged by it.
+    let e1 = last_row(&out.join("exercise1_ascend_ode45.csv"));
+    assert!((e1[1] - 0.2 * g * 12.5).abs() < 1e-9);
+}
+
 fn assert_fails(args: &[&str], code: i32, needle: &str, out: &Path) {
     let o = quadsim(args);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -170,6 +217,9 @@ fn bad_input_is_one_clear_line_and_leaves_nothing() {
         &out,
     );
     assert_fails(&["lab", "--out", o, "--format", "gif"], 2, "gif", &out);
+    for bad in ["90", "-90", "1e3", "NaN", "inf"] {
+        assert_fails(&["lab", "--out", o, "--roll", bad], 2, "--roll", &out);
+    }
     // Beyond what the lab's runs can store: refused up front, not an out-of-memory abort.
     assert_fails(
         &["lab", "--out", o, "--euler-steps", "100000000"],

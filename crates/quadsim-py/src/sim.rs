@@ -460,7 +460,7 @@ fn format_of(s: &str) -> PyResult<Format> {
 /// The lab (docs/spec/lab.md): every run as a `RunResult` keyed by its file stem, and the
 /// per-motor speed of each mode; files only when `out` is given.
 #[pyfunction]
-#[pyo3(signature = (out=None, *, vehicle="crazyflie", euler_dt=None, euler_steps=None, ascend=None, hover=None, descend=None, formats=None))]
+#[pyo3(signature = (out=None, *, vehicle="crazyflie", euler_dt=None, euler_steps=None, ascend=None, hover=None, descend=None, formats=None, roll_deg=0.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn lab<'py>(
     py: Python<'py>,
@@ -472,6 +472,7 @@ pub fn lab<'py>(
     hover: Option<f64>,
     descend: Option<f64>,
     formats: Option<Vec<String>>,
+    roll_deg: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let vehicle = Vehicle::preset(vehicle).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let euler_dt = match (euler_dt, euler_steps) {
@@ -499,6 +500,7 @@ pub fn lab<'py>(
             hover: hover.unwrap_or(d.hover),
             descend: descend.unwrap_or(d.descend),
         },
+        initial_roll_deg: roll_deg,
         ..LabConfig::default()
     };
     if let Some(f) = formats {

@@ -44,6 +44,9 @@ pub struct LabConfig {
     pub hold_height: f64,
     /// Gains of its altitude PID.
     pub altitude_gains: AltitudeGains,
+    /// Exercise 2's initial roll φ0 [deg] (0: level, the handout's start). With equal motor
+    /// thrusts the roll stays, and the tilted thrust moves the vehicle sideways.
+    pub initial_roll_deg: f64,
 }
 
 impl Default for LabConfig {
@@ -58,6 +61,7 @@ impl Default for LabConfig {
             ode45: Ode45Options::default(),
             hold_height: 2.0,
             altitude_gains: AltitudeGains::default(),
+            initial_roll_deg: 0.0,
         }
     }
 }
@@ -81,6 +85,9 @@ pub enum LabError {
         /// Cause.
         cause: SimError,
     },
+    /// Exercise 2's initial roll is not a finite angle below 90° in magnitude.
+    #[error("exercise 2's initial roll must be a number of degrees between -90 and 90, got {}", crate::display::num(.0))]
+    InitialRoll(f64),
     /// The closed-loop hold height is not a positive number.
     #[error("closed-loop hold height must be a positive number of metres, got {}", crate::display::num(.0))]
     HoldHeight(f64),
@@ -211,6 +218,10 @@ fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
 pub fn simulate_lab(cfg: &LabConfig) -> Result<Vec<LabRun>, LabError> {
     cfg.vehicle.validate()?;
     cfg.ratios.validate()?;
+    let roll = cfg.initial_roll_deg;
+    if !(roll.is_finite() && roll.abs() < 90.0) {
+        return Err(LabError::InitialRoll(roll));
+    }
     let v = &cfg.vehicle;
     let methods = [
         Method::Euler { dt: cfg.euler_dt },
@@ -221,17 +232,38 @@ pub fn simulate_lab(cfg: &LabConfig) -> Result<Vec<LabRun>, LabError> {
     let mut runs = Vec::new();
     for mode in FlightMode::LAB {
         let s = Schedule::single(mode, 5.0);
-        runs.extend(open_loop(cfg, &methods, 1, mode.name(), &model1, "1D", s)?);
+        runs.extend(open_loop(
+            cfg,
+            &methods,
+            1,
+            mode.name(),
+            &model1,
+            "1D",
+            s,
+            vec![0.0; 2],
+        )?);
     }
     let s = Schedule::single(FlightMode::Hover, 5.0);
-    runs.extend(open_loop(cfg, &methods, 2, "hover", &model2, "2D", s)?);
+    // [y, z, φ, vy, vz, ωφ]: level unless an initial roll is asked for.
+    let x0 = vec![0.0, 0.0, roll.to_radians(), 0.0, 0.0, 0.0];
+    runs.extend(open_loop(cfg, &methods, 2, "hover", &model2, "2D", s, x0)?);
     let s = Schedule::ascend_hover_descend(5.0);
-    runs.extend(open_loop(cfg, &methods, 3, "schedule", &model1, "1D", s)?);
+    runs.extend(open_loop(
+        cfg,
+        &methods,
+        3,
+        "schedule",
+        &model1,
+        "1D",
+        s,
+        vec![0.0; 2],
+    )?);
     runs.extend(closed_loop_exercise3(cfg, &methods)?);
     Ok(runs)
 }
 
-/// Flies `model` open loop through `schedule` from rest at the origin with each method.
+/// Flies `model` open loop through `schedule` from `x0` with each method.
+#[allow(clippy::too_many_arguments)]
 fn open_loop<D>(
     cfg: &LabConfig,
     methods: &[Method],
@@ -240,6 +272,7 @@ fn open_loop<D>(
     model: &D,
     model_name: &'static str,
     schedule: Schedule,
+    x0: Vec<f64>,
 ) -> Result<Vec<LabRun>, LabError>
 where
     D: Dynamics<Input = Thrusts> + Clone,
@@ -250,7 +283,7 @@ where
         timing: Timing::Continuous,
         reference: schedule.reference(),
         ground: Ground::Off,
-        x0: vec![0.0; model.dim()],
+        x0,
     };
     fly_each(&flight, methods, exercise, mode, model_name, mode)
 }
@@ -398,8 +431,17 @@ fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
             .iter()
             .map(|&j| {
                 let c = hover2[0].traj.columns[j];
+                // The start, when it is not the handout's level one.
+                let start = if cfg.initial_roll_deg == 0.0 {
+                    String::new()
+                } else {
+                    format!(
+                        ", from a roll of {}°",
+                        crate::display::num(&cfg.initial_roll_deg)
+                    )
+                };
                 panel(
-                    format!("{} ({})", c.label, ratio_text(cfg, "hover")),
+                    format!("{} ({}{start})", c.label, ratio_text(cfg, "hover")),
                     &hover2,
                     j,
                 )
