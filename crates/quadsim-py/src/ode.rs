@@ -127,9 +127,11 @@ impl<'py> Callback<'py> {
 /// `(value, isterminal, direction)`, or SciPy's, a list of callables `g(t, y) -> float` with
 /// optional attributes `terminal` and `direction`.
 struct PyEvents<'py> {
-    cb: Callback<'py>,
+    py: Python<'py>,
     form: EventForm<'py>,
     specs: Vec<EventSpec>,
+    /// The first error an event function raised.
+    error: RefCell<Option<PyErr>>,
 }
 
 enum EventForm<'py> {
@@ -151,13 +153,6 @@ fn direction(d: f64, what: &str) -> PyResult<Direction> {
 impl<'py> PyEvents<'py> {
     fn new(events: Bound<'py, PyAny>, t0: f64, y0: &[f64]) -> PyResult<Self> {
         let py = events.py();
-        // Only its error slot is used: the event functions are called by `try_values`.
-        let cb = Callback {
-            py,
-            fun: events.clone(),
-            dim: 0,
-            error: RefCell::new(None),
-        };
         if events.is_callable() {
             let y = PyArray1::from_slice(py, y0);
             let out = events.call1((t0, y))?;
@@ -195,9 +190,10 @@ impl<'py> PyEvents<'py> {
                 })
                 .collect::<PyResult<Vec<_>>>()?;
             return Ok(PyEvents {
-                cb,
+                py,
                 form: EventForm::Matlab(events),
                 specs,
+                error: RefCell::new(None),
             });
         }
         let list = events.cast::<PySequence>().map_err(|_| {
@@ -225,14 +221,15 @@ impl<'py> PyEvents<'py> {
             funs.push(g);
         }
         Ok(PyEvents {
-            cb,
+            py,
             form: EventForm::Scipy(funs),
             specs,
+            error: RefCell::new(None),
         })
     }
 
     fn try_values(&self, t: f64, y: &[f64], g: &mut [f64]) -> PyResult<()> {
-        let py = self.cb.py;
+        let py = self.py;
         let ya = PyArray1::from_slice(py, y);
         match &self.form {
             EventForm::Matlab(f) => {
@@ -265,12 +262,12 @@ impl EventFunction for PyEvents<'_> {
         &self.specs
     }
     fn values(&self, t: f64, y: &[f64], g: &mut [f64]) {
-        if self.cb.error.borrow().is_some() {
+        if self.error.borrow().is_some() {
             g.fill(f64::NAN);
             return;
         }
         if let Err(e) = self.try_values(t, y, g) {
-            *self.cb.error.borrow_mut() = Some(e);
+            *self.error.borrow_mut() = Some(e);
             g.fill(f64::NAN);
         }
     }
@@ -499,7 +496,7 @@ pub fn ode45<'py>(
             let t0 = tspan.first().copied().unwrap_or(0.0);
             let ev = PyEvents::new(ev, t0, &y0)?;
             let r = ode45_events(&rhs, &tspan, &y0, &opts, &ev);
-            if let Some(e) = ev.cb.error.borrow_mut().take() {
+            if let Some(e) = ev.error.borrow_mut().take() {
                 return Err(e);
             }
             cb.finish(r)?

@@ -75,8 +75,6 @@ pub struct RunResult {
     arrays: Arrays,
     /// The trajectory without its rows (columns, method), to rebuild it for `save_mat`.
     meta: Trajectory,
-    /// The scenario it flew, for the MAT-file's `params` (`None` for lab runs).
-    scenario: Option<Scenario>,
     name: String,
     /// MAT-file conventions of the run's kind (the lab's or `quadsim run`'s).
     mat: TrajectoryMat,
@@ -90,7 +88,6 @@ impl RunResult {
     fn new(
         py: Python<'_>,
         mut traj: Trajectory,
-        scenario: Option<Scenario>,
         name: String,
         mat: TrajectoryMat,
         params: quadsim::report::mat::MatValue,
@@ -101,7 +98,6 @@ impl RunResult {
         Ok(RunResult {
             arrays,
             meta: traj,
-            scenario,
             name,
             mat,
             params,
@@ -242,14 +238,6 @@ impl RunResult {
     }
 }
 
-impl RunResult {
-    /// The scenario flown (for the Python controller's flights).
-    #[allow(dead_code)]
-    fn scenario(&self) -> Option<&Scenario> {
-        self.scenario.as_ref()
-    }
-}
-
 /// A TOML value from a Python value (bool, int, float, str, list, tuple, dict).
 fn toml_value(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyBool>() {
@@ -329,14 +317,27 @@ fn load(py: Python<'_>, scenario: &Bound<'_, PyAny>, is_path: bool) -> PyResult<
     r.map_err(|e| scenario_error(py, &e))
 }
 
+/// The result of a scenario's run, with its MAT-file's `params` and description.
 fn run_result(
     py: Python<'_>,
-    s: Scenario,
+    s: &Scenario,
     traj: Trajectory,
     files: Vec<PathBuf>,
+    params: MatValue,
+    description: String,
 ) -> PyResult<RunResult> {
-    let params = quadsim::scenario::run::params(&s, &traj);
-    run_result_with(py, s, traj, files, params)
+    RunResult::new(
+        py,
+        traj,
+        s.name.clone(),
+        TrajectoryMat {
+            layout: Layout::TimeDown,
+            params_name: "params",
+        },
+        params,
+        description,
+        files,
+    )
 }
 
 /// The `params` struct of a flight with a Python controller: the scenario's, its controller
@@ -351,32 +352,6 @@ fn python_params(s: &Scenario, traj: &Trajectory) -> MatValue {
         }
     }
     params
-}
-
-fn run_result_with(
-    py: Python<'_>,
-    s: Scenario,
-    traj: Trajectory,
-    files: Vec<PathBuf>,
-    params: MatValue,
-) -> PyResult<RunResult> {
-    RunResult::new(
-        py,
-        traj,
-        None,
-        s.name.clone(),
-        TrajectoryMat {
-            layout: Layout::TimeDown,
-            params_name: "params",
-        },
-        params,
-        format!("quadsim run {}", s.name),
-        files,
-    )
-    .map(|mut r| {
-        r.scenario = Some(s);
-        r
-    })
 }
 
 /// Flies a scenario (`is_path`: `scenario` is a file path; else TOML text or a dict), writing
@@ -405,7 +380,9 @@ pub fn run(
             (r.traj, r.files)
         }
     };
-    run_result(py, s, traj, files)
+    let params = quadsim::scenario::run::params(&s, &traj);
+    let description = format!("quadsim run {}", s.name);
+    run_result(py, &s, traj, files, params, description)
 }
 
 /// Checks a scenario (as `quadsim check`) and returns a one-line description of it.
@@ -534,7 +511,6 @@ pub fn lab<'py>(
         let r = RunResult::new(
             py,
             run.traj,
-            None,
             stem.clone(),
             TrajectoryMat {
                 layout,
@@ -849,10 +825,10 @@ pub fn fly_python(
     }
     let traj = r.map_err(|e| sim_error(&e))?;
     let params = python_params(&s, &traj);
+    let description = format!("quadsim run {} (Python controller)", s.name);
     let mut files = Vec::new();
     if let Some(dir) = out {
         // The files `quadsim run` writes, with the controller named "python".
-        let description = format!("quadsim run {} (Python controller)", s.name);
         let run = RunInfo {
             stem: &s.name,
             description: &description,
@@ -865,9 +841,7 @@ pub fn fly_python(
             .map_err(output)?;
         files = quadsim::report::write_all(&dir, &rendered).map_err(output)?;
     }
-    let mut r = run_result_with(py, s, traj, files, params)?;
-    r.description = format!("quadsim run {} (Python controller)", r.name);
-    Ok(r)
+    run_result(py, &s, traj, files, params, description)
 }
 
 /// Flies `s` with `model` and the Python controller `c`; returns the flight's result and the

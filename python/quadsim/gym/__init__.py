@@ -224,7 +224,6 @@ class _Core:
         self.ok = np.ones(n, dtype=bool)
         self.steps = np.zeros(n, dtype=np.int64)
         self.goal = np.tile(CENTER, (n, 1))
-        self.actions = np.zeros((n, 4))
         self.zeros3 = np.zeros((n, 3))
         # Physical action = offset + scale·clip(a, −1, 1) (the module's docs).
         if action_level == "motor_speeds":
@@ -317,22 +316,18 @@ class _Core:
         truncated = (self.steps >= self.max_steps) & ~self.terminated
         return self.obs, self.reward, self.terminated, truncated, self.distance
 
-    def observe_envs(self, index: np.ndarray) -> None:
-        """Recomputes the buffers' rows of the envs `index` (after their reset)."""
+    def observe_envs(self, index: Optional[np.ndarray]) -> None:
+        """Recomputes the buffers' rows of the envs `index` (every env for None)."""
         p_ref, v_ref = self.reference()
         self.kernel.observe(
             self.states, p_ref, v_ref, self.ok, self.obs, self.reward, self.terminated,
             self.distance, self.max_distance, MIN_COS_TILT, index,
         )
 
-    def outcome(self, index: Optional[np.ndarray] = None):
-        """Observations, rewards, terminations, truncations and distances of every env (of the
-        envs `index` only, when given), computed in Rust (`VectorKernel.observe`); copies."""
-        p_ref, v_ref = self.reference()
-        self.kernel.observe(
-            self.states, p_ref, v_ref, self.ok, self.obs, self.reward, self.terminated,
-            self.distance, self.max_distance, MIN_COS_TILT, index,
-        )
+    def outcome(self):
+        """Observations, rewards, terminations, truncations and distances of every env, computed
+        in Rust (`VectorKernel.observe`); copies."""
+        self.observe_envs(None)
         truncated = (self.steps >= self.max_steps) & ~self.terminated
         return self.obs.copy(), self.reward.copy(), self.terminated.copy(), truncated, self.distance.copy()
 
