@@ -394,7 +394,9 @@ fn panel(title: String, runs: &[&LabRun], j: usize) -> Panel {
     }
 }
 
-fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
+/// The lab's figures, `(file stem, figure)` in the order they are written: two per exercise
+/// (position, velocity), then the closed-loop exercise 3's two.
+pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
     let of = |ex: u8, mode: &str| -> Vec<&LabRun> {
         runs.iter()
             .filter(|r| r.exercise == ex && r.mode == mode)
