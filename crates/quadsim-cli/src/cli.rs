@@ -14,10 +14,11 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use quadsim::display::num;
-use quadsim::lab::{final_states_table, run_lab, LabConfig};
+use quadsim::lab::{final_states_table, motor_speeds, run_lab, LabConfig, LabReport};
 use quadsim::model::Vehicle;
 use quadsim::reference::ThrustRatios;
 use quadsim::report::figure::Format;
+use quadsim::report::{write_all, Artifact};
 use quadsim::scenario::{ModelKind, Scenario};
 
 /// quadsim: quadcopter simulation, from the lab's 1D and 2D models to the full 3D vehicle.
@@ -51,6 +52,10 @@ enum Command {
         /// Output folder (default quadsim-out/NAME, NAME from the scenario).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// Also write a published report, NAME_report.pdf and NAME_report.html (what was flown,
+        /// its equations and parameters, the figures, the final state).
+        #[arg(long)]
+        report: bool,
     },
     /// Run many flights of a scenario with the values its [sweep] table varies, in parallel.
     ///
@@ -156,6 +161,11 @@ struct LabArgs {
     /// quadcopter sideways while it sinks.
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true, value_parser = roll)]
     roll: f64,
+    /// Also write the lab's published report, report.pdf and report.html: per exercise the
+    /// equations, parameters and methods, the figures, the final states against the exact
+    /// solutions, and a commentary.
+    #[arg(long)]
+    report: bool,
 }
 
 /// The most forward-Euler steps per 5 s the lab takes: its twelve runs hold 40 values per step
@@ -233,7 +243,7 @@ fn ratio(s: &str, set: fn(&mut ThrustRatios, f64)) -> Result<f64, String> {
     r.validate().map(|_| v).map_err(|e| e.to_string())
 }
 
-fn lab(args: LabArgs) -> Result<()> {
+fn lab(args: LabArgs, command: &str) -> Result<()> {
     let euler_dt = match (args.euler_dt, args.euler_steps) {
         (Some(dt), _) => dt,
         (None, Some(n)) => 5.0 / n as f64,
@@ -259,7 +269,22 @@ fn lab(args: LabArgs) -> Result<()> {
         initial_roll_deg: args.roll,
         ..LabConfig::default()
     };
-    let report = run_lab(&cfg)?;
+    let report = if args.report {
+        // Everything in memory first, the report included, then written all or nothing.
+        let (runs, mut files) = quadsim::lab::prepare(&cfg)?;
+        let published = quadsim_publish::lab::report(&cfg, &runs, command)
+            .and_then(|d| Ok(d.publish()?))
+            .context("the lab's report")?;
+        warn_publish(&published);
+        files.extend(report_files("report", published));
+        LabReport {
+            files: write_all(&cfg.out_dir, &files)?,
+            runs,
+            motor_speeds: motor_speeds(&cfg),
+        }
+    } else {
+        run_lab(&cfg)?
+    };
     println!("quadsim lab: {} (g = {} m/s²)", cfg.vehicle, cfg.g);
     println!("wrote {} files:", report.files.len());
     for f in &report.files {
@@ -308,11 +333,47 @@ fn describe(s: &Scenario) -> String {
     )
 }
 
-fn run(file: PathBuf, out: Option<PathBuf>) -> Result<()> {
+/// The report's two files, `STEM.pdf` and `STEM.html`.
+fn report_files(stem: &str, p: quadsim_publish::Published) -> [Artifact; 2] {
+    [
+        Artifact {
+            name: format!("{stem}.pdf"),
+            bytes: p.pdf,
+        },
+        Artifact {
+            name: format!("{stem}.html"),
+            bytes: p.html.into_bytes(),
+        },
+    ]
+}
+
+/// Typesetter warnings, on stderr (the built-in reports have none).
+fn warn_publish(p: &quadsim_publish::Published) {
+    for w in &p.warnings {
+        eprintln!("quadsim: warning: report: {w}");
+    }
+}
+
+fn run(file: PathBuf, out: Option<PathBuf>, report: bool, command: &str) -> Result<()> {
     let s = quadsim::scenario::load(&file)?;
     let out = out.unwrap_or_else(|| PathBuf::from("quadsim-out").join(&s.name));
-    let report = quadsim::scenario::run::run_scenario(&s, &out)
-        .with_context(|| file.display().to_string())?;
+    let report = if report {
+        let context = || file.display().to_string();
+        let traj = s.simulate().with_context(context)?;
+        let mut files = quadsim::scenario::run::artifacts(&s, &traj).with_context(context)?;
+        let published = quadsim_publish::scenario::report(&s, &traj, command)
+            .and_then(|d| Ok(d.publish()?))
+            .context("the run's report")?;
+        warn_publish(&published);
+        files.extend(report_files(&format!("{}_report", s.name), published));
+        quadsim::scenario::run::RunReport {
+            files: write_all(&out, &files).with_context(context)?,
+            traj,
+        }
+    } else {
+        quadsim::scenario::run::run_scenario(&s, &out)
+            .with_context(|| file.display().to_string())?
+    };
     println!("quadsim run: {}", describe(&s));
     println!("wrote {} files:", report.files.len());
     for f in &report.files {
@@ -512,6 +573,25 @@ pub fn default_sigpipe() {
     }
 }
 
+/// The command line as a shell would take it back: `quadsim` and the arguments, each quoted
+/// when it holds anything but letters, digits and `-_./:=,+@%`.
+fn command_line(words: &[std::ffi::OsString]) -> String {
+    let quote = |w: &str| {
+        let plain = !w.is_empty()
+            && w.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./:=,+@%".contains(c));
+        if plain {
+            w.to_string()
+        } else {
+            format!("'{}'", w.replace('\'', "'\\''"))
+        }
+    };
+    std::iter::once("quadsim".to_string())
+        .chain(words.iter().skip(1).map(|w| quote(&w.to_string_lossy())))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Runs the command line `args` (the first is the program's name, as in `std::env::args_os`)
 /// and returns the process's exit code. clap prints help and version itself and ends the
 /// process with 0, or with 2 on bad usage.
@@ -520,10 +600,12 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let cli = Cli::parse_from(args);
+    let words: Vec<std::ffi::OsString> = args.into_iter().map(Into::into).collect();
+    let command = command_line(&words);
+    let cli = Cli::parse_from(words);
     let result = match cli.command {
-        Some(Command::Lab(args)) => lab(args),
-        Some(Command::Run { file, out }) => run(file, out),
+        Some(Command::Lab(args)) => lab(args, &command),
+        Some(Command::Run { file, out, report }) => run(file, out, report, &command),
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Check { file }) => check(&file),
         Some(Command::Vehicles) => {

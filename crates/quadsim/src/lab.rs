@@ -175,11 +175,13 @@ pub fn motor_speeds(cfg: &LabConfig) -> Vec<(&'static str, f64)> {
         .collect()
 }
 
-type Prepared = (Vec<LabRun>, Vec<Artifact>);
+/// The runs and the files of the lab, in memory.
+pub type Prepared = (Vec<LabRun>, Vec<Artifact>);
 
 /// Simulates everything and renders every figure and data file in memory: the figures, then
-/// a `.mat` and a `.csv` per run.
-fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
+/// a `.mat` and a `.csv` per run. [`run_lab`] writes them; a caller that adds files of its own
+/// (the CLI's report) writes them all together with [`crate::report::write_all`].
+pub fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
     // The checks in the order they have always been made (the simulation makes the first two
     // again).
     cfg.vehicle.validate()?;
