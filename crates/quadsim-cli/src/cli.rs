@@ -66,6 +66,19 @@ enum Command {
     },
     /// List the vehicle presets and their sources.
     Vehicles,
+    /// Grade submitted .mat files of the lab (t and x): method, exercise, modes, MATLAB's ode45.
+    ///
+    /// Prints a verdict per file with the reason of every check (docs/grade.md); --csv prints
+    /// one row per file instead. Exit code 0 when every file passes, 1 when a check fails, 2
+    /// when a file cannot be read (missing, not a MAT-file, v7.3, no t and x).
+    Grade {
+        /// The submitted .mat files.
+        #[arg(required = true, value_name = "PATH")]
+        paths: Vec<PathBuf>,
+        /// One CSV row per file: file, verdict, method, exercise, checks_failed, reason.
+        #[arg(long)]
+        csv: bool,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -465,6 +478,46 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 /// the shell's code for SIGINT.
 const EXIT_INTERRUPTED: u8 = 130;
 
+/// `quadsim grade`: a verdict per file, as text or one CSV row each; the exit code is 2 when a
+/// file is unreadable, else 1 when one fails, else 0.
+fn grade(paths: &[PathBuf], csv: bool) -> u8 {
+    use quadsim::grade::{grade_path, Status, Verdict};
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let mut worst = 0u8;
+    let (mut passed, mut failed, mut unreadable) = (0usize, 0usize, 0usize);
+    if csv {
+        let _ = writeln!(out, "{}", Verdict::CSV_HEADER);
+    }
+    for p in paths {
+        let v = grade_path(p);
+        match v.status {
+            Status::Pass => passed += 1,
+            Status::Fail => {
+                failed += 1;
+                worst = worst.max(1);
+            }
+            Status::Unreadable => {
+                unreadable += 1;
+                worst = 2;
+            }
+        }
+        let _ = if csv {
+            writeln!(out, "{}", v.csv_row())
+        } else {
+            writeln!(out, "{}", v.to_text())
+        };
+    }
+    if !csv {
+        let _ = writeln!(
+            out,
+            "{} files: {passed} passed, {failed} failed, {unreadable} unreadable",
+            paths.len()
+        );
+    }
+    worst
+}
+
 /// `quadsim check`: what `run` would refuse, and, for a file with a `[sweep]` table, what
 /// `sweep` would refuse of the table.
 fn check(file: &std::path::Path) -> Result<()> {
@@ -530,6 +583,7 @@ where
             vehicles();
             Ok(())
         }
+        Some(Command::Grade { paths, csv }) => return grade(&paths, csv),
         None => {
             use clap::CommandFactory;
             let _ = Cli::command().print_help();

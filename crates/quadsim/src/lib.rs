@@ -42,6 +42,7 @@
 
 pub mod control;
 pub mod display;
+pub mod grade;
 pub mod lab;
 pub mod lanes;
 pub mod model;
