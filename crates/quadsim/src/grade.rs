@@ -609,7 +609,7 @@ impl Grader<'_> {
             .collect();
         let exercise = if raw.m == 3 {
             2
-        } else if (span.1 - 15.0).abs() <= 1e-6 || majors.len() >= 3 {
+        } else if (span.1 - 15.0).abs() <= 1e-6 || majors.len() >= 2 {
             3
         } else {
             1
