@@ -588,8 +588,6 @@ impl Grader<'_> {
             return Some(("unknown".into(), None));
         }
         let segs = segments(&d);
-        let amax = segs.iter().fold(0.0f64, |a, s| a.max(max_abs(&s.a)));
-        self.continuity(&raw, amax, &dup_times);
 
         // Fixed-step analysis.
         let dts: Vec<f64> = d.t.windows(2).map(|w| w[1] - w[0]).collect();
@@ -641,6 +639,16 @@ impl Grader<'_> {
                 }
             }
         }
+
+        // Continuity: no jump beyond what the modes' accelerations allow (half as much again,
+        // for an adaptive solver's step across a switch); with no long segment, the largest
+        // slope anywhere.
+        let amax = if majors.is_empty() || segs.len() > 12 {
+            segs.iter().fold(0.0f64, |a, s| a.max(max_abs(&s.a)))
+        } else {
+            1.5 * majors.iter().fold(0.0f64, |a, s| a.max(max_abs(&s.a)))
+        };
+        self.continuity(&raw, amax, &dup_times);
 
         // ode45 against MATLAB's, for the inferred model.
         let ode = self.ode45_match(&d, &raw, exercise, &majors);

@@ -308,6 +308,19 @@ fn wrong_octave_submissions_fail_with_their_reason() {
     );
     assert_fails_on(&grade("restart.mat"), "continuity", &["jumps", "restarted"]);
 
+    // Only the velocity reset at the switch: z stays continuous, vz jumps.
+    let vreset = restart.replace("x(:,k) = [0; 0]", "x(2,k) = 0");
+    run_octave(
+        &oct,
+        &dir,
+        &euler_script(15.0, 300, EX3_BY_STEP, &vreset, &save("vreset.mat")),
+    );
+    assert_fails_on(
+        &grade("vreset.mat"),
+        "continuity",
+        &["state 2 (a velocity) jumps"],
+    );
+
     // Transposed: Euler saved with time down the rows.
     run_octave(
         &oct,
