@@ -511,8 +511,9 @@ fn grade(paths: &[PathBuf], csv: bool) -> u8 {
     if !csv {
         let _ = writeln!(
             out,
-            "{} files: {passed} passed, {failed} failed, {unreadable} unreadable",
-            paths.len()
+            "{} file{}: {passed} passed, {failed} failed, {unreadable} unreadable",
+            paths.len(),
+            if paths.len() == 1 { "" } else { "s" }
         );
     }
     worst
