@@ -1347,10 +1347,8 @@ fn reference(
     let run = |acc: &dyn Fn(f64) -> usize, span: [f64; 2], y0: &[f64]| {
         let rhs = |t: f64, y: &[f64], dy: &mut [f64]| {
             let s = acc(t);
-            for j in 0..m {
-                dy[j] = y[m + j];
-                dy[m + j] = a[s][j];
-            }
+            dy[..m].copy_from_slice(&y[m..2 * m]);
+            dy[m..2 * m].copy_from_slice(&a[s][..m]);
         };
         ode45(&rhs, &span, y0, &opts).map_err(|e| e.to_string())
     };
@@ -1449,8 +1447,8 @@ fn compare(sub: &Data, r: &Reference) -> Distance {
         let mut x_err = 0.0f64;
         for k in 0..nr {
             t_err = t_err.max((sub.t[k] - r.t[k]).abs() / tscale);
-            for j in 0..dim {
-                x_err = x_err.max((sub.x[j][k] - r.y[k * dim + j]).abs() / scales[j]);
+            for (j, scale) in scales.iter().enumerate() {
+                x_err = x_err.max((sub.x[j][k] - r.y[k * dim + j]).abs() / scale);
             }
         }
         return Distance {

@@ -369,12 +369,11 @@ fn wrong_octave_submissions_fail_with_their_reason() {
     );
 }
 
+/// Output times and rows `[z, vz]`.
+type Rows = (Vec<f64>, Vec<[f64; 2]>);
+
 /// `(t, rows)` of MATLAB's ode45 (quadsim_ode::ode45, default options) for a 1D flight.
-fn matlab_ode45(
-    ratio: impl Fn(f64) -> f64,
-    span: [f64; 2],
-    x0: [f64; 2],
-) -> (Vec<f64>, Vec<[f64; 2]>) {
+fn matlab_ode45(ratio: impl Fn(f64) -> f64, span: [f64; 2], x0: [f64; 2]) -> Rows {
     let f = |t: f64, x: &[f64], d: &mut [f64]| {
         let thrust = ratio(t) * M * G;
         d[0] = x[1];
@@ -407,7 +406,7 @@ fn ex3_ratio(le: bool) -> impl Fn(f64) -> f64 {
 }
 
 /// Exercise 3 by one ode45 call per mode, each from the previous one's last row.
-fn per_mode(keep: bool) -> (Vec<f64>, Vec<[f64; 2]>) {
+fn per_mode(keep: bool) -> Rows {
     let (mut t, mut x) = (Vec::new(), Vec::new());
     let mut x0 = [0.0, 0.0];
     for (i, r) in [1.2, 1.0, 0.8].into_iter().enumerate() {
@@ -425,7 +424,7 @@ fn per_mode(keep: bool) -> (Vec<f64>, Vec<[f64; 2]>) {
 fn matlabs_ode45_rows_pass_in_each_formulation_and_octaves_own_ode45_does_not() {
     let Some(oct) = octave() else { return };
     let dir = tmp("octave-ode45");
-    let cases: Vec<(&str, (Vec<f64>, Vec<[f64; 2]>), &str)> = vec![
+    let cases: Vec<(&str, Rows, &str)> = vec![
         (
             "switched_lt",
             matlab_ode45(ex3_ratio(false), [0.0, 15.0], [0.0, 0.0]),
