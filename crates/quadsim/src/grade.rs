@@ -548,15 +548,23 @@ impl Grader<'_> {
             m: states / 2,
         };
         // Time must not decrease.
-        if let Some(k) = (0..n - 1).find(|&k| raw.t[k + 1] < raw.t[k]) {
+        // Times equal to rounding (a segment's accumulated end, 10 + 2e-15, then the next
+        // segment's exact start, 10) are one time, a repeated row.
+        let t_tol = 1e-12 * max_abs(&raw.t).max(1.0);
+        if let Some(k) = (0..n - 1).find(|&k| raw.t[k + 1] < raw.t[k] - t_tol) {
             self.check(
                 "time",
                 false,
                 format!(
-                    "t decreases at row {}: {} after {}",
+                    "t decreases at row {}: {} after {}{}",
                     k + 2,
                     f(raw.t[k + 1]),
-                    f(raw.t[k])
+                    f(raw.t[k]),
+                    if raw.t[k + 1] <= raw.t[0] + 2.0 * (raw.t[1] - raw.t[0]).abs() + t_tol {
+                        " — each segment's time starts again from 0? Exercise 3's segments run over [0 5], [5 10], [10 15]"
+                    } else {
+                        ""
+                    }
                 ),
             );
             return Some(("unknown".into(), None));
@@ -569,7 +577,7 @@ impl Grader<'_> {
         let mut dup_times = Vec::new();
         let mut keep = vec![true; n];
         for k in 0..n - 1 {
-            if raw.t[k + 1] == raw.t[k] {
+            if (raw.t[k + 1] - raw.t[k]).abs() <= t_tol {
                 keep[k + 1] = false;
                 dup_times.push(raw.t[k]);
             }
@@ -823,7 +831,7 @@ impl Grader<'_> {
         let n = raw.n();
         let a = amax * 1.001 + 1e-9;
         for k in 0..n - 1 {
-            let h = raw.t[k + 1] - raw.t[k];
+            let h = (raw.t[k + 1] - raw.t[k]).max(0.0);
             for j in 0..m {
                 let (p0, p1) = (raw.x[j][k], raw.x[j][k + 1]);
                 let (v0, v1) = (raw.x[m + j][k], raw.x[m + j][k + 1]);

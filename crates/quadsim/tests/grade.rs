@@ -175,6 +175,33 @@ fn octave_handout_euler_loops_pass_in_every_save_format() {
     assert!(check(&v, "mode durations")
         .reason
         .contains("switch 1 one step late, at 5.05 s"));
+    // One loop per mode, concatenated with the rows at 5 s and 10 s kept twice.
+    let per_mode = "1;
+m = 0.03; g = 9.81; delta = 0.05; T = []; X = []; x0 = [0; 0];
+r = [1.2 1.0 0.8];
+for s = 1:3
+  t = zeros(1, 101); x = zeros(2, 101); t(1) = 5*(s-1); x(:,1) = x0;
+  for k = 1:100
+    t(k+1) = t(k) + delta; x(:,k+1) = x(:,k) + delta*[x(2,k); r(s)*m*g/m - g];
+  end
+  T = [T t]; X = [X x]; x0 = x(:,end);
+end
+t = T; x = X; save('-v7', 'per_mode.mat', 't', 'x');
+t = [0:0.05:5, 0.05:0.05:5]; x = zeros(2, numel(t)); save('-v7', 'restart_time.mat', 't', 'x');
+";
+    run_octave(&oct, &dir, per_mode);
+    let v = grade_path(&dir.join("per_mode.mat"));
+    assert_pass(&v, "forward Euler", 3);
+    let c = check(&v, "continuity");
+    assert!(
+        c.reason.contains("rows repeated at 5 s, 10 s"),
+        "{}",
+        c.reason
+    );
+    // (Wrong: time restarted from 0 in each segment.)
+    let v = grade_path(&dir.join("restart_time.mat"));
+    assert_fails_on(&v, "time", &["t decreases at row 102", "starts again"]);
+
     // Exercise 1, each mode, in a file named after it; N = 50 is the student's choice.
     for (mode, ratio) in [("ascend", 1.2), ("hover", 1.0), ("descend", 0.8)] {
         let name = format!("exercise1_{mode}.mat");
