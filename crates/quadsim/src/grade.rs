@@ -1392,8 +1392,9 @@ fn reference(
             for i in 0..3 {
                 let s = run(&move |_| i, [bounds[i], bounds[i + 1]], &y0)?;
                 let skip = usize::from(i > 0 && !keep_repeats);
-                out.t.extend_from_slice(&s.t()[skip..]);
-                out.y.extend_from_slice(&s.y_flat()[skip * dim..]);
+                out.t.extend_from_slice(s.t().get(skip..).unwrap_or(&[]));
+                out.y
+                    .extend_from_slice(s.y_flat().get(skip * dim..).unwrap_or(&[]));
                 let last = s.t().len().checked_sub(1).ok_or("no rows")?;
                 y0 = s.y(last).to_vec();
             }

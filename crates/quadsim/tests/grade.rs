@@ -679,6 +679,38 @@ fn hostile_bytes_give_a_verdict_never_a_panic() {
     for cut in 0..bytes.len() {
         let _ = grade_bytes("a.mat", &bytes[..cut]);
     }
+    // Extreme times and values: a verdict, quickly.
+    let start = std::time::Instant::now();
+    for (tv, xv) in [
+        (
+            vec![0.0, 1e-200, 2e-200, 1e200],
+            vec![0.0, 0.0, 1.0, 1e300, -1e300, 5.0, 0.0, 1e-300],
+        ),
+        (
+            vec![0.0, 5.0, 10.0, 15.0],
+            vec![0.0, 0.0, 1e308, -1e308, 0.0, 1e308, 1.0, 1.0],
+        ),
+        (vec![-1e6, 0.0, 1e6], vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]),
+        (
+            vec![7.0, 8.0, 9.0, 9.5, 12.0],
+            vec![0.0, 1.0, 1.0, 1.0, 2.0, 0.0, 2.0, 0.0, 9.0, -3.0],
+        ),
+    ] {
+        let n = tv.len();
+        let mut m = MatFile::new("extreme");
+        m.push("t", MatValue::row(&tv));
+        m.push(
+            "x",
+            MatValue::Double {
+                rows: 2,
+                cols: n,
+                data: xv,
+            },
+        );
+        let v = grade_bytes("extreme.mat", &m.to_bytes().unwrap());
+        assert_eq!(v.status, Status::Fail, "{}", v.to_text());
+    }
+    assert!(start.elapsed().as_secs() < 20, "{:?}", start.elapsed());
     // NaN, a 2×2 x, a scalar t.
     for (tv, xv) in [
         (
