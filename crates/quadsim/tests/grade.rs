@@ -223,6 +223,7 @@ t = [0:0.05:5, 0.05:0.05:5]; x = zeros(2, numel(t)); save('-v7', 'restart_time.m
             .contains("N = 50 per 5 s"));
         assert!(check(&v, "mode").reason.starts_with(mode));
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -394,6 +395,7 @@ fn wrong_octave_submissions_fail_with_their_reason() {
         "{}",
         v.reason()
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Output times and rows `[z, vz]`.
@@ -518,6 +520,7 @@ f = @(t, x) [x(2); ((t < 5)*1.2 + (t >= 5 && t < 10)*1.0 + (t >= 10)*0.8)*m*g/m 
         assert_eq!(v.method, "an adaptive solver other than MATLAB's ode45");
         assert_eq!(v.exercise, Some(ex));
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -563,6 +566,7 @@ for c in (False, True):
         assert_fails_on(&v, "layout", &["transposed"]);
         assert!(check(&v, "variables").reason.contains("t_euler"));
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -614,6 +618,7 @@ fn quadsims_own_lab_files_grade_as_correct() {
             };
             assert_pass(&v, method, ex);
         }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
 
@@ -643,6 +648,7 @@ fn unreadable_inputs_say_why() {
         "{}",
         v.csv_row()
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
