@@ -247,6 +247,22 @@ fn wrong_octave_submissions_fail_with_their_reason() {
     assert_fails_on(&v, "euler recursion", &["RK4", "not forward Euler"]);
     assert!(v.method.starts_with("RK4"), "{}", v.method);
 
+    // Semi-implicit Euler: the new velocity moves the position.
+    let semi = "F = thrust(t(k), k, m, g); t(k+1) = t(k) + delta;
+  x(2,k+1) = x(2,k) + delta*(F/m - g); x(1,k+1) = x(1,k) + delta*x(2,k+1);";
+    run_octave(
+        &oct,
+        &dir,
+        &euler_script(15.0, 300, EX3_BY_STEP, semi, &save("semi.mat")),
+    );
+    let v = grade("semi.mat");
+    assert_fails_on(
+        &v,
+        "euler recursion",
+        &["semi-implicit", "not forward Euler"],
+    );
+    assert_eq!(v.method, "semi-implicit Euler");
+
     // Ascend and descend swapped.
     let swapped = "if k <= 100, F = 0.8*m*g; elseif k <= 200, F = 1.0*m*g; else, F = 1.2*m*g; end";
     run_octave(
