@@ -5,7 +5,8 @@
 //! targets can call them.
 //!
 //! Exit codes: 0 success, 1 failure (one line on stderr naming what failed), 2 bad usage, 130
-//! a sweep stopped by a signal (SIGINT, SIGTERM, SIGHUP).
+//! a sweep stopped by a signal (SIGINT, SIGTERM, SIGHUP). `grade`: 0 every file passes, 1 a
+//! check fails, 2 a file is unreadable (docs/grade.md).
 
 use crate::sweep;
 
