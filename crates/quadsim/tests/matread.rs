@@ -180,6 +180,10 @@ fn octave() -> Option<PathBuf> {
 #[test]
 fn reads_octave_save_v7_v6_and_mat7_binary() {
     let Some(oct) = octave() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but Octave is missing (.ci/run installs it)"
+        );
         eprintln!("octave not installed: skipped");
         return;
     };
