@@ -276,3 +276,55 @@ fn lab_help_explains_the_options() {
         assert!(s.contains(opt), "lab --help lacks {opt}");
     }
 }
+
+#[test]
+fn lab_report_is_written_with_the_other_files() {
+    let (_guard, out) = temp_dir("lab_report");
+    let o = quadsim(&[
+        "lab",
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "svg",
+        "--report",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    // 8 SVG figures, 12 runs × (MAT + CSV), and the report's two files.
+    assert!(stdout.contains("wrote 34 files:"), "{stdout}");
+    let pdf = fs::read(out.join("report.pdf")).unwrap();
+    assert!(pdf.starts_with(b"%PDF-") && pdf.len() > 100_000);
+    let html = fs::read_to_string(out.join("report.html")).unwrap();
+    // The figures are in the page even though only SVG files were asked for, and the page
+    // names the command that made it.
+    assert_eq!(html.matches("data:image/png;base64,").count(), 8);
+    assert!(
+        html.contains("--format svg --report"),
+        "the command line is in the report"
+    );
+    // A report can never stand alone: without --report, no report files.
+    let (_g2, plain) = temp_dir("lab_plain");
+    assert!(quadsim(&["lab", "--out", plain.to_str().unwrap()])
+        .status
+        .success());
+    assert!(!plain.join("report.pdf").exists() && !plain.join("report.html").exists());
+}
+
+#[test]
+fn run_report_is_named_after_the_scenario() {
+    let (_guard, out) = temp_dir("run_report");
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/altitude_pid_1d.toml");
+    let o = quadsim(&[
+        "run",
+        example.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let name = quadsim::scenario::load(&example).unwrap().name;
+    let pdf = fs::read(out.join(format!("{name}_report.pdf"))).unwrap();
+    assert!(pdf.starts_with(b"%PDF-"));
+    let html = fs::read_to_string(out.join(format!("{name}_report.html"))).unwrap();
+    assert!(html.contains(&format!("quadsim run: {name}")));
+}
