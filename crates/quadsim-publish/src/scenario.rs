@@ -38,7 +38,7 @@ pub fn report(s: &Scenario, traj: &Trajectory, command: &str) -> Result<Document
         ),
         ModelKind::Quad3d => (
             "the 3D rigid body, state [position, velocity, attitude quaternion, body rates] (and motor speeds with motor dynamics)",
-            "dot(bold(p)) = bold(v), quad m dot(bold(v)) = R bold(e)_3 F - m g bold(e)_3, quad dot(q) = 1/2 q times.circle (0, bold(omega)), quad J dot(bold(omega)) = bold(tau) - bold(omega) times J bold(omega)",
+            "dot(bold(p)) = bold(v), quad m dot(bold(v)) = R bold(e)_3 F - m g bold(e)_3, quad dot(q) = 1/2 q ⊗ (0, bold(omega)), quad J dot(bold(omega)) = bold(tau) - bold(omega) times J bold(omega)",
         ),
     };
     d.para(vec![Inline::Text(format!(

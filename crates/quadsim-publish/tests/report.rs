@@ -249,13 +249,28 @@ fn chromium_loads_the_page_with_no_error() {
 }
 
 #[test]
-fn scenario_report_names_the_run_and_its_final_state() {
+fn scenario_reports_name_the_run_and_its_final_state() {
+    // Every example scenario of every model (1D, 2D, 3D), except the sweep.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
-    let s = quadsim::scenario::load(&root.join("planar_2d.toml")).expect("example loads");
+    let mut n = 0;
+    for e in std::fs::read_dir(&root).unwrap() {
+        let path = e.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if name.ends_with(".toml") && !name.starts_with("sweep") {
+            scenario_report(&path);
+            n += 1;
+        }
+    }
+    assert!(n >= 5, "{n} examples");
+}
+
+fn scenario_report(path: &Path) {
+    let s = quadsim::scenario::load(path).expect("example loads");
     let traj = s.simulate().expect("flies");
-    let d = quadsim_publish::scenario::report(&s, &traj, "quadsim run examples/planar_2d.toml")
-        .expect("builds");
-    let p = d.publish().expect("typesets");
+    let d = quadsim_publish::scenario::report(&s, &traj, "quadsim run FILE").expect("builds");
+    let p = d
+        .publish()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert!(p.warnings.is_empty(), "{:?}", p.warnings);
     assert!(p.html.contains(&format!("quadsim run: {}", s.name)));
     let (tf, x) = traj.last().unwrap();
