@@ -19,7 +19,7 @@ use quadsim::lab::{final_states_table, motor_speeds, run_lab, LabConfig, LabRepo
 use quadsim::model::Vehicle;
 use quadsim::reference::ThrustRatios;
 use quadsim::report::figure::Format;
-use quadsim::report::{write_all, Artifact};
+use quadsim::report::write_all;
 use quadsim::scenario::{ModelKind, Scenario};
 
 /// quadsim: quadcopter simulation, from the lab's 1D and 2D models to the full 3D vehicle.
@@ -286,11 +286,7 @@ fn lab(args: LabArgs, command: &str) -> Result<()> {
     let report = if args.report {
         // Everything in memory first, the report included, then written all or nothing.
         let (runs, mut files) = quadsim::lab::prepare(&cfg)?;
-        let published = quadsim_publish::lab::report(&cfg, &runs, command)
-            .and_then(|d| Ok(d.publish()?))
-            .context("the lab's report")?;
-        warn_publish(&published);
-        files.extend(report_files("report", published));
+        files.extend(reports::lab(&cfg, &runs, command)?);
         LabReport {
             files: write_all(&cfg.out_dir, &files)?,
             runs,
@@ -347,24 +343,68 @@ fn describe(s: &Scenario) -> String {
     )
 }
 
-/// The report's two files, `STEM.pdf` and `STEM.html`.
-fn report_files(stem: &str, p: quadsim_publish::Published) -> [Artifact; 2] {
-    [
-        Artifact {
-            name: format!("{stem}.pdf"),
-            bytes: p.pdf,
-        },
-        Artifact {
-            name: format!("{stem}.html"),
-            bytes: p.html.into_bytes(),
-        },
-    ]
+/// The published reports of `--report` (cargo feature `report`, on by default).
+#[cfg(feature = "report")]
+mod reports {
+    use anyhow::{Context, Result};
+    use quadsim::lab::{LabConfig, LabRun};
+    use quadsim::report::Artifact;
+    use quadsim::scenario::Scenario;
+    use quadsim::trajectory::Trajectory;
+    use quadsim_publish::Published;
+
+    /// The lab's `report.pdf` and `report.html`.
+    pub fn lab(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<[Artifact; 2]> {
+        let p = quadsim_publish::lab::report(cfg, runs, command)
+            .and_then(|d| Ok(d.publish()?))
+            .context("the lab's report")?;
+        Ok(files("report", p))
+    }
+
+    /// A run's `NAME_report.pdf` and `NAME_report.html`.
+    pub fn run(s: &Scenario, traj: &Trajectory, command: &str) -> Result<[Artifact; 2]> {
+        let p = quadsim_publish::scenario::report(s, traj, command)
+            .and_then(|d| Ok(d.publish()?))
+            .context("the run's report")?;
+        Ok(files(&format!("{}_report", s.name), p))
+    }
+
+    /// `STEM.pdf` and `STEM.html`; typesetter warnings (the built-in reports have none) on
+    /// stderr.
+    fn files(stem: &str, p: Published) -> [Artifact; 2] {
+        for w in &p.warnings {
+            eprintln!("quadsim: warning: report: {w}");
+        }
+        [
+            Artifact {
+                name: format!("{stem}.pdf"),
+                bytes: p.pdf,
+            },
+            Artifact {
+                name: format!("{stem}.html"),
+                bytes: p.html.into_bytes(),
+            },
+        ]
+    }
 }
 
-/// Typesetter warnings, on stderr (the built-in reports have none).
-fn warn_publish(p: &quadsim_publish::Published) {
-    for w in &p.warnings {
-        eprintln!("quadsim: warning: report: {w}");
+/// Without the `report` feature, `--report` says so.
+#[cfg(not(feature = "report"))]
+mod reports {
+    use anyhow::{bail, Result};
+    use quadsim::lab::{LabConfig, LabRun};
+    use quadsim::report::Artifact;
+    use quadsim::scenario::Scenario;
+    use quadsim::trajectory::Trajectory;
+
+    const OFF: &str = "this quadsim was built without reports (cargo feature `report` off)";
+
+    pub fn lab(_: &LabConfig, _: &[LabRun], _: &str) -> Result<[Artifact; 2]> {
+        bail!(OFF)
+    }
+
+    pub fn run(_: &Scenario, _: &Trajectory, _: &str) -> Result<[Artifact; 2]> {
+        bail!(OFF)
     }
 }
 
@@ -375,11 +415,7 @@ fn run(file: PathBuf, out: Option<PathBuf>, report: bool, command: &str) -> Resu
         let context = || file.display().to_string();
         let traj = s.simulate().with_context(context)?;
         let mut files = quadsim::scenario::run::artifacts(&s, &traj).with_context(context)?;
-        let published = quadsim_publish::scenario::report(&s, &traj, command)
-            .and_then(|d| Ok(d.publish()?))
-            .context("the run's report")?;
-        warn_publish(&published);
-        files.extend(report_files(&format!("{}_report", s.name), published));
+        files.extend(reports::run(&s, &traj, command)?);
         quadsim::scenario::run::RunReport {
             files: write_all(&out, &files).with_context(context)?,
             traj,

@@ -134,7 +134,7 @@ fn waypoint_flights_match_fly_bitwise_in_every_lane() {
             flight(i, r, true, Ground::Off, 500.0)
         })
         .collect();
-    assert!(flights.len() > 8 && flights.len() % lanes() != 0);
+    assert!(flights.len() > 8 && !flights.len().is_multiple_of(lanes()));
     assert_same(&flights, &Method::Rk4 { dt: 0.002 });
     // The step smaller than the controller period: several steps per tick.
     assert_same(&flights, &Method::Rk4 { dt: 0.0007 });

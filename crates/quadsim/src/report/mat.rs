@@ -376,7 +376,7 @@ fn check_names<'a>(names: impl Iterator<Item = &'a str>) -> Result<(), MatError>
 }
 
 fn pad8(out: &mut Vec<u8>) {
-    while out.len() % 8 != 0 {
+    while !out.len().is_multiple_of(8) {
         out.push(0);
     }
 }

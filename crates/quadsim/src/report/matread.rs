@@ -637,7 +637,7 @@ impl<'a> Reader<'a> {
                 })
             }
         };
-        if data.len() % width != 0 {
+        if !data.len().is_multiple_of(width) {
             return Err(MatReadError::Malformed {
                 offset: at,
                 why: format!("{} bytes of {width}-byte numbers", data.len()),
