@@ -20,6 +20,7 @@ use quadsim::lab::{self as qlab, LabConfig};
 use quadsim::model::{quad3d, Column, Dynamics, Quad1d, Quad2d, Thrusts, Vehicle};
 use quadsim::reference::ThrustRatios;
 use quadsim::report::figure::Format;
+use quadsim::report::info::ControllerInfo;
 use quadsim::report::mat::{Layout, MatValue, TrajectoryMat};
 use quadsim::report::{DataFormat, RunInfo};
 use quadsim::scenario::{ModelChoice, Scenario};
@@ -78,7 +79,8 @@ pub struct RunResult {
     name: String,
     /// MAT-file conventions of the run's kind (the lab's or `quadsim run`'s).
     mat: TrajectoryMat,
-    params: quadsim::report::mat::MatValue,
+    /// The MAT-file's `info` struct.
+    info: MatValue,
     description: String,
     files: Vec<String>,
 }
@@ -90,7 +92,7 @@ impl RunResult {
         mut traj: Trajectory,
         name: String,
         mat: TrajectoryMat,
-        params: quadsim::report::mat::MatValue,
+        info: MatValue,
         description: String,
         files: Vec<PathBuf>,
     ) -> PyResult<RunResult> {
@@ -100,7 +102,7 @@ impl RunResult {
             meta: traj,
             name,
             mat,
-            params,
+            info,
             description,
             files: files.iter().map(|p| p.display().to_string()).collect(),
         })
@@ -194,6 +196,18 @@ impl RunResult {
     fn function_evaluations(&self) -> usize {
         self.meta.function_evaluations
     }
+    /// The MAT-file's `info` struct as Python values (docs/mat-files.md): a struct is a dict, a
+    /// cell array or struct array a list, text a str, a 1×1 double a float, `[]` None, a row
+    /// of doubles a list of floats.
+    #[getter]
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        mat_to_py(py, &self.info)
+    }
+    /// The same as `info` (the name `quadsim run`'s struct had before it became `info`).
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        mat_to_py(py, &self.info)
+    }
     /// Files written (empty unless an output folder was given).
     #[getter]
     fn files(&self) -> Vec<String> {
@@ -207,7 +221,7 @@ impl RunResult {
         let run = RunInfo {
             stem: &self.name,
             description: &self.description,
-            params: &self.params,
+            info: &self.info,
         };
         let bytes = self
             .mat
@@ -236,6 +250,45 @@ impl RunResult {
             names(&self.meta.input_columns)
         ))
     }
+}
+
+/// A MAT value as Python values (see `RunResult.info`).
+fn mat_to_py<'py>(py: Python<'py>, v: &MatValue) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        MatValue::Double { data, .. } if data.is_empty() => py.None().into_bound(py),
+        MatValue::Double {
+            rows: 1,
+            cols: 1,
+            data,
+        } => data[0].into_pyobject(py)?.into_any(),
+        MatValue::Double { data, .. } => PyList::new(py, data)?.into_any(),
+        MatValue::Char(s) => s.into_pyobject(py)?.into_any(),
+        MatValue::Struct(fields) => {
+            let d = PyDict::new(py);
+            for (name, value) in fields {
+                d.set_item(name, mat_to_py(py, value)?)?;
+            }
+            d.into_any()
+        }
+        MatValue::Cell { cells, .. } => {
+            let items = cells
+                .iter()
+                .map(|c| mat_to_py(py, c))
+                .collect::<PyResult<Vec<_>>>()?;
+            PyList::new(py, items)?.into_any()
+        }
+        MatValue::StructArray { fields, elements } => {
+            let mut items = Vec::with_capacity(elements.len());
+            for e in elements {
+                let d = PyDict::new(py);
+                for (name, value) in fields.iter().zip(e) {
+                    d.set_item(name, mat_to_py(py, value)?)?;
+                }
+                items.push(d);
+            }
+            PyList::new(py, items)?.into_any()
+        }
+    })
 }
 
 /// A TOML value from a Python value (bool, int, float, str, list, tuple, dict).
@@ -317,13 +370,13 @@ fn load(py: Python<'_>, scenario: &Bound<'_, PyAny>, is_path: bool) -> PyResult<
     r.map_err(|e| scenario_error(py, &e))
 }
 
-/// The result of a scenario's run, with its MAT-file's `params` and description.
+/// The result of a scenario's run, with its MAT-file's `info` and description.
 fn run_result(
     py: Python<'_>,
     s: &Scenario,
     traj: Trajectory,
     files: Vec<PathBuf>,
-    params: MatValue,
+    info: MatValue,
     description: String,
 ) -> PyResult<RunResult> {
     RunResult::new(
@@ -332,26 +385,24 @@ fn run_result(
         s.name.clone(),
         TrajectoryMat {
             layout: Layout::TimeDown,
-            params_name: "params",
         },
-        params,
+        info,
         description,
         files,
     )
 }
 
-/// The `params` struct of a flight with a Python controller: the scenario's, its controller
-/// named "python".
-fn python_params(s: &Scenario, traj: &Trajectory) -> MatValue {
-    let mut params = quadsim::scenario::run::params(s, traj);
-    if let MatValue::Struct(fields) = &mut params {
-        for (name, value) in fields.iter_mut() {
-            if name == "controller" {
-                *value = MatValue::text("python");
-            }
-        }
+/// The controller of a flight with a Python controller, as `info.controller` describes it.
+fn python_controller(s: &Scenario) -> ControllerInfo {
+    ControllerInfo {
+        name: "python".into(),
+        key: "python".into(),
+        rate_hz: match s.timing {
+            Timing::Periodic { rate_hz } => Some(rate_hz),
+            Timing::Continuous => None,
+        },
+        gains: Vec::new(),
     }
-    params
 }
 
 /// Flies a scenario (`is_path`: `scenario` is a file path; else TOML text or a dict), writing
@@ -380,9 +431,14 @@ pub fn run(
             (r.traj, r.files)
         }
     };
-    let params = quadsim::scenario::run::params(&s, &traj);
-    let description = format!("quadsim run {}", s.name);
-    run_result(py, &s, traj, files, params, description)
+    let description = quadsim::scenario::run::description(&s);
+    let info = quadsim::scenario::run::info(
+        &s,
+        &traj,
+        &description,
+        quadsim::scenario::run::controller(&s),
+    );
+    run_result(py, &s, traj, files, info, description)
 }
 
 /// Checks a scenario (as `quadsim check`) and returns a one-line description of it.
@@ -502,22 +558,16 @@ pub fn lab<'py>(
     let runs_d = PyDict::new(py);
     for run in runs {
         let stem = run.stem();
-        let params = qlab::info(&cfg, &run);
-        let layout = if run.traj.method_key == "euler" {
-            Layout::TimeAcross
-        } else {
-            Layout::TimeDown
-        };
+        let info = qlab::info(&cfg, &run);
+        let layout = qlab::layout(&run);
+        let description = qlab::description(&run);
         let r = RunResult::new(
             py,
             run.traj,
             stem.clone(),
-            TrajectoryMat {
-                layout,
-                params_name: "info",
-            },
-            params,
-            format!("{stem} of the quadsim lab"),
+            TrajectoryMat { layout },
+            info,
+            description,
             vec![],
         )?;
         runs_d.set_item(stem, Py::new(py, r)?)?;
@@ -824,15 +874,15 @@ pub fn fly_python(
         return Err(e);
     }
     let traj = r.map_err(|e| sim_error(&e))?;
-    let params = python_params(&s, &traj);
     let description = format!("quadsim run {} (Python controller)", s.name);
+    let params = quadsim::scenario::run::info(&s, &traj, &description, python_controller(&s));
     let mut files = Vec::new();
     if let Some(dir) = out {
         // The files `quadsim run` writes, with the controller named "python".
         let run = RunInfo {
             stem: &s.name,
             description: &description,
-            params: &params,
+            info: &params,
         };
         let figures = quadsim::scenario::run::figures(&s, &traj);
         let output = |e: quadsim::report::OutputError| PyOSError::new_err(e.to_string());

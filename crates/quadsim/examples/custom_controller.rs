@@ -114,7 +114,7 @@ pub fn run(out: &Path) -> Result<Trajectory, Box<dyn std::error::Error>> {
     let info = RunInfo {
         stem: "custom_controller",
         description: "quadsim example: a custom controller",
-        params: &params,
+        info: &params,
     };
     let figures = layouts::scenario(titles, ModelKind::Quad3d, &traj);
     let files = run_files(&info, &traj, &figures, &[Format::Png])?;

@@ -105,7 +105,7 @@ pub fn run(
     let info = RunInfo {
         stem: "custom_model",
         description: "quadsim example: a custom model",
-        params: &params,
+        info: &params,
     };
     let figures = layouts::generic(titles, &traj);
     let files = run_files(&info, &traj, &figures, &[Format::Png])?;

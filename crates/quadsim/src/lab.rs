@@ -18,6 +18,7 @@ use crate::model::{Dynamics, Ground, InvalidVehicle, Quad1d, Quad2d, Thrusts, Ve
 use crate::reference::{FlightMode, MissionError, Reference, Schedule, ThrustRatios, Waypoint};
 use crate::report::csv::Csv;
 use crate::report::figure::{render_all, Figure, Format, Panel, Series, Style, VLine};
+use crate::report::info::{ControllerInfo, ModeInfo, RunMeta};
 use crate::report::mat::{Layout, MatValue, TrajectoryMat};
 use crate::report::{render_data, write_all, Artifact, OutputError, RunInfo};
 use crate::sim::{fly, Flight, Method, SimError};
@@ -194,23 +195,59 @@ fn prepare(cfg: &LabConfig) -> Result<Prepared, LabError> {
         let info = info(cfg, run);
         let info = RunInfo {
             stem: &stem,
-            description: &format!("{stem} of the quadsim lab"),
-            params: &info,
-        };
-        // The shapes the lab's MATLAB scripts produce: a forward-Euler loop fills x(:, k),
-        // ode45 returns time down the rows.
-        let layout = if run.traj.method_key == "euler" {
-            Layout::TimeAcross
-        } else {
-            Layout::TimeDown
+            description: &description(run),
+            info: &info,
         };
         let mat = TrajectoryMat {
-            layout,
-            params_name: "info",
+            layout: layout(run),
         };
         render_data(&info, &run.traj, &[&mat, &Csv], &mut files)?;
     }
     Ok((runs, files))
+}
+
+/// The MAT-file layout of a lab run, the shapes the lab's MATLAB scripts produce: a
+/// forward-Euler loop fills `x(:, k)` (time across the columns), ode45 returns time down the
+/// rows (docs/mat-files.md).
+pub fn layout(run: &LabRun) -> Layout {
+    if run.traj.method_key == "euler" {
+        Layout::TimeAcross
+    } else {
+        Layout::TimeDown
+    }
+}
+
+/// A lab run's description: its MAT-file's header text and `info.description`.
+pub fn description(run: &LabRun) -> String {
+    format!("{} of the quadsim lab", run.stem())
+}
+
+/// The lab's two methods: forward Euler with the lab's step, ode45 with its options.
+fn methods(cfg: &LabConfig) -> [Method; 2] {
+    [
+        Method::Euler { dt: cfg.euler_dt },
+        Method::Ode45(cfg.ode45.clone()),
+    ]
+}
+
+/// The open-loop schedule of exercise `exercise`'s `mode` (exercise 3: "schedule").
+fn schedule(exercise: u8, mode: &str) -> Schedule {
+    match (exercise, mode) {
+        (3, _) => Schedule::ascend_hover_descend(5.0),
+        (_, "ascend") => Schedule::single(FlightMode::Ascend, 5.0),
+        (_, "descend") => Schedule::single(FlightMode::Descend, 5.0),
+        _ => Schedule::single(FlightMode::Hover, 5.0),
+    }
+}
+
+/// What the closed-loop exercise 3 tracks: `hold_height` until 10 s, then 0 m until 15 s.
+fn closed_loop_reference(cfg: &LabConfig) -> Reference {
+    let hold = |z: f64, hold: f64| Waypoint {
+        pos: [0.0, 0.0, z],
+        yaw: 0.0,
+        hold,
+    };
+    Reference::Waypoints(vec![hold(cfg.hold_height, 10.0), hold(0.0, 5.0)])
 }
 
 /// Flies every run of the lab (`cfg.out_dir` and `cfg.formats` are not used): the runs of
@@ -223,15 +260,12 @@ pub fn simulate_lab(cfg: &LabConfig) -> Result<Vec<LabRun>, LabError> {
         return Err(LabError::InitialRoll(roll));
     }
     let v = &cfg.vehicle;
-    let methods = [
-        Method::Euler { dt: cfg.euler_dt },
-        Method::Ode45(cfg.ode45.clone()),
-    ];
+    let methods = methods(cfg);
     let model1 = Quad1d::new(v, cfg.g);
     let model2 = Quad2d::new(v, cfg.g);
     let mut runs = Vec::new();
     for mode in FlightMode::LAB {
-        let s = Schedule::single(mode, 5.0);
+        let s = schedule(1, mode.name());
         runs.extend(open_loop(
             cfg,
             &methods,
@@ -243,11 +277,11 @@ pub fn simulate_lab(cfg: &LabConfig) -> Result<Vec<LabRun>, LabError> {
             vec![0.0; 2],
         )?);
     }
-    let s = Schedule::single(FlightMode::Hover, 5.0);
+    let s = schedule(2, "hover");
     // [y, z, φ, vy, vz, ωφ]: level unless an initial roll is asked for.
     let x0 = vec![0.0, 0.0, roll.to_radians(), 0.0, 0.0, 0.0];
     runs.extend(open_loop(cfg, &methods, 2, "hover", &model2, "2D", s, x0)?);
-    let s = Schedule::ascend_hover_descend(5.0);
+    let s = schedule(3, "schedule");
     runs.extend(open_loop(
         cfg,
         &methods,
@@ -331,16 +365,11 @@ fn closed_loop_exercise3(cfg: &LabConfig, methods: &[Method]) -> Result<Vec<LabR
     if !(cfg.hold_height.is_finite() && cfg.hold_height > 0.0) {
         return Err(LabError::HoldHeight(cfg.hold_height));
     }
-    let hold = |z: f64, hold: f64| Waypoint {
-        pos: [0.0, 0.0, z],
-        yaw: 0.0,
-        hold,
-    };
     let flight = Flight {
         model: Quad1d::new(v, cfg.g),
         controller: AltitudePid::new(v, cfg.g, cfg.altitude_gains, true),
         timing: Timing::Continuous,
-        reference: Reference::Waypoints(vec![hold(cfg.hold_height, 10.0), hold(0.0, 5.0)]),
+        reference: closed_loop_reference(cfg),
         ground: Ground::On,
         x0: vec![0.0, 0.0],
     };
@@ -558,47 +587,51 @@ pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
     out
 }
 
-/// The `info` struct of a lab run's MAT-file (docs/spec/lab.md): the run, its model, method and
-/// parameters.
+/// The `info` struct of a lab run's MAT-file ([`crate::report::info::info`], the same content
+/// as `quadsim run`'s, docs/mat-files.md): the run, its model, vehicle, method and its settings,
+/// controller, the thrust of each mode, the column names and units, the layout; then the
+/// exercise and mode.
 pub fn info(cfg: &LabConfig, run: &LabRun) -> MatValue {
-    let tr = &run.traj;
-    let states = tr
-        .columns
-        .iter()
-        .map(|c| c.header())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let v = &cfg.vehicle;
-    MatValue::Struct(vec![
-        ("exercise".into(), MatValue::scalar(f64::from(run.exercise))),
-        ("mode".into(), MatValue::text(run.mode)),
-        ("model".into(), MatValue::text(run.model)),
-        ("method".into(), MatValue::text(&tr.method)),
-        ("states".into(), MatValue::text(&states)),
+    let stem = run.stem();
+    let description = description(run);
+    let method = methods(cfg)
+        .into_iter()
+        .find(|m| m.key() == run.traj.method_key)
+        .expect("a lab run flies one of the lab's methods");
+    let (controller, modes) = if run.mode == CLOSED_LOOP {
         (
-            "inputs".into(),
-            MatValue::text(
-                &tr.input_columns
-                    .iter()
-                    .map(|c| c.header())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+            ControllerInfo {
+                name: "altitude PID".into(),
+                key: "altitude".into(),
+                rate_hz: None,
+                gains: cfg.altitude_gains.named(),
+            },
+            ModeInfo::of_reference(&closed_loop_reference(cfg)),
+        )
+    } else {
+        (
+            ControllerInfo::open_loop(),
+            ModeInfo::of_schedule(
+                &schedule(run.exercise, run.mode),
+                &cfg.vehicle,
+                cfg.g,
+                &cfg.ratios,
             ),
-        ),
-        (
-            "vehicle".into(),
-            MatValue::Struct(vec![
-                ("name".into(), MatValue::text(&v.name)),
-                ("mass_kg".into(), MatValue::scalar(v.mass)),
-                ("Ixx_kg_m2".into(), MatValue::scalar(v.ixx)),
-                ("arm_m".into(), MatValue::scalar(v.arm)),
-                ("kF_N_per_rad2_s2".into(), MatValue::scalar(v.k_f)),
-                ("kM_Nm_per_rad2_s2".into(), MatValue::scalar(v.k_m)),
-                ("source".into(), MatValue::text(v.source)),
-            ]),
-        ),
-        ("g_m_per_s2".into(), MatValue::scalar(cfg.g)),
-    ])
+        )
+    };
+    let meta = RunMeta {
+        name: &stem,
+        description: &description,
+        model: run.model,
+        vehicle: &cfg.vehicle,
+        g: cfg.g,
+        method: &method,
+        controller,
+        modes,
+        layout: layout(run),
+        lab: Some((run.exercise, run.mode)),
+    };
+    crate::report::info::info(&meta, &run.traj)
 }
 
 /// The final-state table the CLI prints: one line per run.

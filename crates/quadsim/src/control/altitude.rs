@@ -39,6 +39,18 @@ pub struct AltitudeGains {
     pub kd: f64,
 }
 
+impl AltitudeGains {
+    /// Each gain named with its unit (`kp_1_per_s2`), as a MAT-file's `info.controller.gains`
+    /// lists it.
+    pub fn named(&self) -> Vec<(&'static str, Vec<f64>)> {
+        vec![
+            ("kp_1_per_s2", vec![self.kp]),
+            ("ki_1_per_s3", vec![self.ki]),
+            ("kd_1_per_s", vec![self.kd]),
+        ]
+    }
+}
+
 impl Default for AltitudeGains {
     /// kp = 4, kd = 3 (PD part: ωn = 2 rad/s, ζ = 0.75) and a slow integral ki = 0.1, which
     /// removes steady errors (a wrong mass, say) without the long tail a larger ki gives. For a

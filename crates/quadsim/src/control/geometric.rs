@@ -27,6 +27,19 @@ pub struct GeometricGains {
     pub kd_att: f64,
 }
 
+impl GeometricGains {
+    /// Each gain named with its unit (`kp_pos_1_per_s2`, per world axis x, y, z), as a
+    /// MAT-file's `info.controller.gains` lists it.
+    pub fn named(&self) -> Vec<(&'static str, Vec<f64>)> {
+        vec![
+            ("kp_pos_1_per_s2", self.kp_pos.to_vec()),
+            ("kd_pos_1_per_s", self.kd_pos.to_vec()),
+            ("kp_att_1_per_s2", vec![self.kp_att]),
+            ("kd_att_1_per_s", vec![self.kd_att]),
+        ]
+    }
+}
+
 impl Default for GeometricGains {
     /// RotorPy 3.0.0's gains for the Crazyflie: kp_pos = (6.5, 6.5, 15), kd_pos = (4, 4, 9)
     /// (`SE3Control`), kp_att = 310, kd_att = 57 (`crazyflie_params.py`).

@@ -45,6 +45,22 @@ pub struct PlanarGains {
     pub max_roll: f64,
 }
 
+impl PlanarGains {
+    /// Each gain named with its unit (`kp_y_1_per_s2`), as a MAT-file's
+    /// `info.controller.gains` lists it.
+    pub fn named(&self) -> Vec<(&'static str, Vec<f64>)> {
+        vec![
+            ("kp_y_1_per_s2", vec![self.kp_y]),
+            ("kd_y_1_per_s", vec![self.kd_y]),
+            ("kp_z_1_per_s2", vec![self.kp_z]),
+            ("kd_z_1_per_s", vec![self.kd_z]),
+            ("kp_roll_1_per_s2", vec![self.kp_roll]),
+            ("kd_roll_1_per_s", vec![self.kd_roll]),
+            ("max_roll_rad", vec![self.max_roll]),
+        ]
+    }
+}
+
 impl Default for PlanarGains {
     /// The 3D controller's Crazyflie gains (RotorPy): position 6.5 / 4 (lateral), 15 / 9
     /// (vertical), attitude 310 / 57; roll limited to 30°.

@@ -1,5 +1,6 @@
 //! MATLAB Level 5 MAT-files (uncompressed, readable by MATLAB, GNU Octave and
-//! `scipy.io.loadmat`) holding double matrices, character arrays and scalar structs.
+//! `scipy.io.loadmat`) holding double matrices, character arrays, cell arrays, scalar structs
+//! and struct arrays.
 //!
 //! Hand-written from the public format description ("MAT-File Format", MathWorks, Level 5):
 //! the crates that write MAT-files either cannot write structs or store whole-number doubles as
@@ -26,18 +27,30 @@ pub enum Layout {
     TimeAcross,
 }
 
+impl Layout {
+    /// The layout in words, as a MAT-file's `info.layout` says it.
+    pub fn text(&self) -> &'static str {
+        match self {
+            Layout::TimeDown => "time down the rows",
+            Layout::TimeAcross => "time across the columns",
+        }
+    }
+}
+
+/// The name of the metadata struct in every MAT-file of a run (`quadsim lab`, `quadsim run`,
+/// Python's `RunResult.save_mat`): docs/mat-files.md.
+pub const INFO: &str = "info";
+
 /// A trajectory as a MAT-file [`DataFormat`]: `t`, `x`, `u` (when the run records inputs) in
-/// `layout`, then the run's parameters as the struct `params_name`.
+/// `layout`, then the run's metadata as the struct [`INFO`] (docs/mat-files.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TrajectoryMat {
     /// Matrix layout.
     pub layout: Layout,
-    /// Name of the parameters struct ("params", "info").
-    pub params_name: &'static str,
 }
 
 impl TrajectoryMat {
-    /// The MAT-file of `traj` with `run`'s description and parameters.
+    /// The MAT-file of `traj` with `run`'s description and metadata.
     pub fn file(&self, run: &RunInfo<'_>, traj: &Trajectory) -> MatFile {
         let (n, d, k) = (traj.len(), traj.dim(), traj.input_columns.len());
         let mut m = MatFile::new(run.description);
@@ -88,7 +101,7 @@ impl TrajectoryMat {
                 }
             }
         }
-        m.push(self.params_name, run.params.clone());
+        m.push(INFO, run.info.clone());
         m
     }
 }
@@ -113,6 +126,7 @@ const MI_UINT32: u32 = 6;
 const MI_DOUBLE: u32 = 9;
 const MI_MATRIX: u32 = 14;
 // Array classes.
+const MX_CELL_CLASS: u32 = 1;
 const MX_STRUCT_CLASS: u32 = 2;
 const MX_CHAR_CLASS: u32 = 4;
 const MX_DOUBLE_CLASS: u32 = 6;
@@ -136,6 +150,23 @@ pub enum MatValue {
     Char(String),
     /// A 1×1 struct with named fields.
     Struct(Vec<(String, MatValue)>),
+    /// A cell array, `rows × cols`, cells in column-major order (MATLAB's).
+    Cell {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+        /// `rows·cols` values, column by column.
+        cells: Vec<MatValue>,
+    },
+    /// A 1×n struct array: its field names, and per element one value per field, in the
+    /// fields' order (`elements[k][f]`: field `f` of element `k + 1`).
+    StructArray {
+        /// The field names.
+        fields: Vec<String>,
+        /// The elements.
+        elements: Vec<Vec<MatValue>>,
+    },
 }
 
 impl MatValue {
@@ -170,6 +201,25 @@ impl MatValue {
     pub fn text(s: &str) -> MatValue {
         MatValue::Char(s.to_string())
     }
+
+    /// The empty double matrix `[]` (0×0): MATLAB's "no value" (an `odeset` option left at its
+    /// default).
+    pub fn empty() -> MatValue {
+        MatValue::Double {
+            rows: 0,
+            cols: 0,
+            data: Vec::new(),
+        }
+    }
+
+    /// A 1×n cell array of character row vectors (MATLAB's cellstr: `iscellstr` is true).
+    pub fn cellstr<S: AsRef<str>>(items: &[S]) -> MatValue {
+        MatValue::Cell {
+            rows: 1,
+            cols: items.len(),
+            cells: items.iter().map(|s| MatValue::text(s.as_ref())).collect(),
+        }
+    }
 }
 
 /// A MAT-file content that cannot be written.
@@ -193,6 +243,20 @@ pub enum MatError {
     /// Two variables (or fields) with the same name.
     #[error("name '{0}' is used twice")]
     Duplicate(String),
+    /// A struct array's element whose number of values is not its number of fields.
+    #[error(
+        "variable '{name}': struct array element {element} has {len} values for {fields} fields"
+    )]
+    Fields {
+        /// Variable or field name.
+        name: String,
+        /// The element (from 1).
+        element: usize,
+        /// Fields of the array.
+        fields: usize,
+        /// Values the element has.
+        len: usize,
+    },
     /// The file would exceed the format's 4 GiB element size.
     #[error("variable '{0}' is too large for a Level 5 MAT-file element")]
     TooLarge(String),
@@ -358,6 +422,15 @@ fn size_hint(v: &MatValue) -> usize {
         MatValue::Double { data, .. } => 8 * data.len(),
         MatValue::Char(s) => 2 * s.len(),
         MatValue::Struct(f) => f.iter().map(|(_, v)| 64 + 64 + size_hint(v)).sum(),
+        MatValue::Cell { cells, .. } => cells.iter().map(|v| 64 + size_hint(v)).sum(),
+        MatValue::StructArray { fields, elements } => {
+            64 * fields.len()
+                + elements
+                    .iter()
+                    .flatten()
+                    .map(|v| 64 + size_hint(v))
+                    .sum::<usize>()
+        }
     }
 }
 
@@ -423,7 +496,27 @@ fn text_encoding(s: &str) -> (u32, usize) {
     }
 }
 
-/// Writes a variable (or struct field, with an empty name) as an `miMATRIX` element.
+/// Writes a struct's field names: the name length (including the terminating NUL, at least
+/// 32), then the names, each NUL-padded to it.
+fn write_field_names<'a>(
+    out: &mut Vec<u8>,
+    fields: impl Iterator<Item = &'a str> + Clone,
+) -> Result<(), MatError> {
+    check_names(fields.clone())?;
+    let len = fields.clone().map(str::len).max().unwrap_or(0) + 1;
+    let len = len.max(32);
+    write_element(out, MI_INT32, &(len as i32).to_le_bytes());
+    let mut names = Vec::new();
+    for n in fields {
+        let at = names.len();
+        names.resize(at + len, 0);
+        names[at..at + n.len()].copy_from_slice(n.as_bytes());
+    }
+    write_element(out, MI_INT8, &names);
+    Ok(())
+}
+
+/// Writes a variable (or struct field or cell, with an empty name) as an `miMATRIX` element.
 fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), MatError> {
     // Tag with a size placeholder, filled in at the end.
     let start = out.len();
@@ -443,6 +536,32 @@ fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), M
         }
         MatValue::Char(s) => (MX_CHAR_CLASS, [1, text_encoding(s).1]),
         MatValue::Struct(_) => (MX_STRUCT_CLASS, [1, 1]),
+        MatValue::Cell { rows, cols, cells } => {
+            if rows.checked_mul(*cols) != Some(cells.len()) {
+                return Err(MatError::Shape {
+                    name: name.to_string(),
+                    rows: *rows,
+                    cols: *cols,
+                    len: cells.len(),
+                });
+            }
+            (MX_CELL_CLASS, [*rows, *cols])
+        }
+        MatValue::StructArray { fields, elements } => {
+            if let Some((k, e)) = elements
+                .iter()
+                .enumerate()
+                .find(|(_, e)| e.len() != fields.len())
+            {
+                return Err(MatError::Fields {
+                    name: name.to_string(),
+                    element: k + 1,
+                    fields: fields.len(),
+                    len: e.len(),
+                });
+            }
+            (MX_STRUCT_CLASS, [1, elements.len()])
+        }
     };
     // Array flags: class in the low byte, no complex/global/logical flags; nzmax 0.
     let mut flags = Vec::with_capacity(8);
@@ -476,17 +595,21 @@ fn write_matrix(out: &mut Vec<u8>, name: &str, value: &MatValue) -> Result<(), M
             write_element(out, ty, &bytes);
         }
         MatValue::Struct(fields) => {
-            check_names(fields.iter().map(|f| f.0.as_str()))?;
-            // Field name length (including the terminating NUL), then the names, each padded.
-            let len = fields.iter().map(|f| f.0.len()).max().unwrap_or(0) + 1;
-            let len = len.max(32);
-            write_element(out, MI_INT32, &(len as i32).to_le_bytes());
-            let mut names = vec![0u8; len * fields.len()];
-            for (i, (n, _)) in fields.iter().enumerate() {
-                names[i * len..i * len + n.len()].copy_from_slice(n.as_bytes());
-            }
-            write_element(out, MI_INT8, &names);
+            write_field_names(out, fields.iter().map(|f| f.0.as_str()))?;
             for (_, v) in fields {
+                write_matrix(out, "", v)?;
+            }
+        }
+        MatValue::Cell { cells, .. } => {
+            // Each cell an unnamed miMATRIX, column by column.
+            for v in cells {
+                write_matrix(out, "", v)?;
+            }
+        }
+        MatValue::StructArray { fields, elements } => {
+            write_field_names(out, fields.iter().map(String::as_str))?;
+            // Element by element (column-major), each element's fields in order.
+            for v in elements.iter().flatten() {
                 write_matrix(out, "", v)?;
             }
         }
@@ -578,6 +701,88 @@ mod tests {
         );
         let b = m.to_bytes().unwrap();
         assert_eq!(u32_at(&b, 132) as usize, b.len() - 136);
+    }
+
+    #[test]
+    fn cells_and_struct_arrays_read_back_with_the_repository_reader() {
+        use crate::report::matread::{read, MatData};
+        let mut m = MatFile::new("cells");
+        m.push("c", MatValue::cellstr(&["z", "vz", "ö", ""]));
+        m.push("none", MatValue::cellstr::<&str>(&[]));
+        m.push(
+            "s",
+            MatValue::StructArray {
+                fields: vec!["name".into(), "F_N".into()],
+                elements: vec![
+                    vec![MatValue::text("ascend"), MatValue::scalar(0.35)],
+                    vec![MatValue::text("hover"), MatValue::empty()],
+                ],
+            },
+        );
+        m.push(
+            "e",
+            MatValue::StructArray {
+                fields: vec!["a".into()],
+                elements: vec![],
+            },
+        );
+        let vars = read(&m.to_bytes().unwrap()).unwrap();
+        let text = |d: &MatData| match d {
+            MatData::Char { text, .. } => text.clone(),
+            d => panic!("not text: {}", d.describe()),
+        };
+        match &vars[0].value {
+            MatData::Cell { dims, cells } => {
+                assert_eq!(dims, &[1, 4]);
+                let got: Vec<String> = cells.iter().map(text).collect();
+                assert_eq!(got, ["z", "vz", "ö", ""]);
+            }
+            d => panic!("c is {}", d.describe()),
+        }
+        assert_eq!(vars[1].value.describe(), "cell 1×0");
+        match &vars[2].value {
+            MatData::Struct {
+                dims,
+                fields,
+                elements,
+            } => {
+                assert_eq!(dims, &[1, 2]);
+                assert_eq!(fields, &["name", "F_N"]);
+                assert_eq!(text(&elements[1][0]), "hover");
+                assert_eq!(elements[0][1].describe(), "double 1×1");
+                assert_eq!(elements[1][1].describe(), "double 0×0");
+            }
+            d => panic!("s is {}", d.describe()),
+        }
+        assert_eq!(vars[3].value.describe(), "struct 1×0");
+        // An element with a value too few, and a cell array of the wrong size, are refused.
+        let mut bad = MatFile::new("");
+        bad.push(
+            "s",
+            MatValue::StructArray {
+                fields: vec!["a".into(), "b".into()],
+                elements: vec![vec![MatValue::scalar(1.0)]],
+            },
+        );
+        assert_eq!(
+            bad.to_bytes().unwrap_err(),
+            MatError::Fields {
+                name: "s".into(),
+                element: 1,
+                fields: 2,
+                len: 1
+            }
+        );
+        let mut bad = MatFile::new("");
+        bad.push(
+            "c",
+            MatValue::Cell {
+                rows: 2,
+                cols: 2,
+                cells: vec![MatValue::empty()],
+            },
+        );
+        assert!(matches!(bad.to_bytes(), Err(MatError::Shape { .. })));
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod csv;
 pub mod figure;
 #[cfg(feature = "figures")]
 mod glyphs;
+pub mod info;
 pub mod layouts;
 pub mod mat;
 pub mod matread;
@@ -42,8 +43,8 @@ pub struct RunInfo<'a> {
     pub stem: &'a str,
     /// A line describing the run (a MAT-file's header text).
     pub description: &'a str,
-    /// The run's parameters as named values (a MAT-file's struct).
-    pub params: &'a mat::MatValue,
+    /// The run's metadata (a MAT-file's `info` struct, [`info::info`]).
+    pub info: &'a mat::MatValue,
 }
 
 /// A data file format for trajectories: one file per run, `STEM.EXT`.
@@ -71,7 +72,7 @@ pub fn render_data(
 }
 
 /// The files of one run: its figures in `formats`, then `STEM.mat` (time down the rows, the
-/// run's parameters as the struct `params`) and `STEM.csv`.
+/// run's metadata as the struct `info`) and `STEM.csv`.
 pub fn run_files(
     run: &RunInfo<'_>,
     traj: &Trajectory,
@@ -81,7 +82,6 @@ pub fn run_files(
     let mut files = figure::render_all(figures, formats)?;
     let mat = mat::TrajectoryMat {
         layout: mat::Layout::TimeDown,
-        params_name: "params",
     };
     render_data(run, traj, &[&mat, &csv::Csv], &mut files)?;
     Ok(files)

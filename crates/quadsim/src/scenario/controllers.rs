@@ -23,6 +23,8 @@ pub trait FlightController: fmt::Debug + Send + Sync {
     fn model(&self) -> ModelChoice;
     /// How many values each row records besides the state (its `Controller::recorded`).
     fn recorded(&self) -> usize;
+    /// Its gains, each named with its unit (a MAT-file's `info.controller.gains`).
+    fn gains(&self) -> Vec<(&'static str, Vec<f64>)>;
     /// Flies scenario `s`, tracking `reference`.
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError>;
     /// The flight as the SIMD batch flies it (`sim::batch`), for the controllers it has.
@@ -53,6 +55,9 @@ impl FlightController for AltitudeSpec {
     fn recorded(&self) -> usize {
         crate::control::altitude::RECORDED.len()
     }
+    fn gains(&self) -> Vec<(&'static str, Vec<f64>)> {
+        self.gains.named()
+    }
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
         let (v, g) = (&s.vehicle, s.g);
         let pid = AltitudePid::new(v, g, self.gains, self.anti_windup);
@@ -82,6 +87,9 @@ impl FlightController for PlanarSpec {
     }
     fn recorded(&self) -> usize {
         crate::control::planar::RECORDED.len()
+    }
+    fn gains(&self) -> Vec<(&'static str, Vec<f64>)> {
+        self.gains.named()
     }
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
         let (v, g) = (&s.vehicle, s.g);
@@ -114,6 +122,9 @@ impl FlightController for GeometricSpec {
     }
     fn recorded(&self) -> usize {
         crate::model::quad3d::INPUTS.len()
+    }
+    fn gains(&self) -> Vec<(&'static str, Vec<f64>)> {
+        self.gains.named()
     }
     fn fly(&self, s: &Scenario, reference: &Reference) -> Result<Trajectory, SimError> {
         fly(&self.flight(s, reference), &s.method)

@@ -2,17 +2,18 @@
 //! CSV are rendered and written into an output folder (what `quadsim run` does).
 //!
 //! Figures (each PNG and/or SVG): [`layouts::scenario`]. Data: `NAME.mat` with `t` (rows×1),
-//! `x` (rows×states), `u` (rows×inputs, when the run records inputs) and `params` (the
-//! parameters used); `NAME.csv`. Everything is computed and rendered first, then written file
+//! `x` (rows×states), `u` (rows×inputs, when the run records inputs) and `info` (what was
+//! flown and how, the same struct as the lab's: docs/mat-files.md); `NAME.csv`. Everything is computed and rendered first, then written file
 //! by file atomically.
 
 use std::path::{Path, PathBuf};
 
-use super::Scenario;
-use crate::model::Column;
+use super::{Plan, Scenario};
+use crate::control::Timing;
 use crate::report::figure::Figure;
+use crate::report::info::{ControllerInfo, ModeInfo, RunMeta};
 use crate::report::layouts::{self, Titles};
-use crate::report::mat::MatValue;
+use crate::report::mat::{Layout, MatValue};
 use crate::report::{run_files, write_all, Artifact, OutputError, RunInfo};
 use crate::sim::SimError;
 use crate::trajectory::Trajectory;
@@ -59,50 +60,67 @@ pub fn figures(s: &Scenario, traj: &Trajectory) -> Vec<(String, Figure)> {
 /// Every file of a run of `s` with trajectory `traj`, rendered: the figures in the scenario's
 /// formats, then `NAME.mat` and `NAME.csv`.
 pub fn artifacts(s: &Scenario, traj: &Trajectory) -> Result<Vec<Artifact>, OutputError> {
-    let params = params(s, traj);
+    let description = description(s);
+    let info = info(s, traj, &description, controller(s));
     let run = RunInfo {
         stem: &s.name,
-        description: &format!("quadsim run {}", s.name),
-        params: &params,
+        description: &description,
+        info: &info,
     };
     run_files(&run, traj, &figures(s, traj), &s.formats)
 }
 
-/// The `params` struct of a run's MAT-file: the scenario's name, model, method, controller,
-/// column names, gravity and vehicle.
-pub fn params(s: &Scenario, traj: &Trajectory) -> MatValue {
-    let names = |c: &[Column]| c.iter().map(|c| c.header()).collect::<Vec<_>>().join(", ");
-    let v = &s.vehicle;
-    MatValue::Struct(vec![
-        ("name".into(), MatValue::text(&s.name)),
-        ("model".into(), MatValue::text(s.kind().label())),
-        ("method".into(), MatValue::text(&traj.method)),
-        (
-            "controller".into(),
-            MatValue::text(s.plan.controller_name()),
-        ),
-        ("states".into(), MatValue::text(&names(&traj.columns))),
-        ("inputs".into(), MatValue::text(&names(&traj.input_columns))),
-        ("g_m_per_s2".into(), MatValue::scalar(s.g)),
-        (
-            "vehicle".into(),
-            MatValue::Struct(vec![
-                ("name".into(), MatValue::text(&v.name)),
-                ("mass_kg".into(), MatValue::scalar(v.mass)),
-                ("Ixx_kg_m2".into(), MatValue::scalar(v.ixx)),
-                ("Iyy_kg_m2".into(), MatValue::scalar(v.iyy)),
-                ("Izz_kg_m2".into(), MatValue::scalar(v.izz)),
-                ("arm_m".into(), MatValue::scalar(v.arm)),
-                ("kF_N_per_rad2_s2".into(), MatValue::scalar(v.k_f)),
-                ("kM_Nm_per_rad2_s2".into(), MatValue::scalar(v.k_m)),
-                (
-                    "motor_time_constant_s".into(),
-                    MatValue::scalar(v.motor_time_constant),
-                ),
-                ("omega_min_rad_s".into(), MatValue::scalar(v.omega_min)),
-                ("omega_max_rad_s".into(), MatValue::scalar(v.omega_max)),
-                ("source".into(), MatValue::text(v.source)),
-            ]),
-        ),
-    ])
+/// A run's description: its MAT-file's header text and `info.description`.
+pub fn description(s: &Scenario) -> String {
+    format!("quadsim run {}", s.name)
+}
+
+/// The scenario's controller as `info.controller` describes it: open loop, or the closed-loop
+/// controller with its key, rate and gains.
+pub fn controller(s: &Scenario) -> ControllerInfo {
+    match &s.plan {
+        Plan::OpenLoop { .. } => ControllerInfo::open_loop(),
+        Plan::ClosedLoop { controller, .. } => ControllerInfo {
+            name: controller.label().into(),
+            key: controller.key().into(),
+            rate_hz: match s.timing {
+                Timing::Periodic { rate_hz } => Some(rate_hz),
+                Timing::Continuous => None,
+            },
+            gains: controller.gains(),
+        },
+    }
+}
+
+/// The `info` struct of a run's MAT-file ([`crate::report::info::info`], the same content as
+/// the lab's, docs/mat-files.md): the scenario's name, `description`, model, vehicle, gravity,
+/// method and its settings, `controller`, the segments (with their thrust open loop), the
+/// column names and units, the layout (time down the rows).
+pub fn info(
+    s: &Scenario,
+    traj: &Trajectory,
+    description: &str,
+    controller: ControllerInfo,
+) -> MatValue {
+    // The thrust of each segment where the schedule sets it; a controller's (a Python one flies
+    // any plan's reference) is in `u`.
+    let modes = match &s.plan {
+        Plan::OpenLoop {
+            schedule, ratios, ..
+        } if controller.key == "none" => ModeInfo::of_schedule(schedule, &s.vehicle, s.g, ratios),
+        plan => ModeInfo::of_reference(&plan.reference()),
+    };
+    let meta = RunMeta {
+        name: &s.name,
+        description,
+        model: s.kind().label(),
+        vehicle: &s.vehicle,
+        g: s.g,
+        method: &s.method,
+        controller,
+        modes,
+        layout: Layout::TimeDown,
+        lab: None,
+    };
+    crate::report::info::info(&meta, traj)
 }
