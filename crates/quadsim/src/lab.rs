@@ -296,7 +296,8 @@ pub fn simulate_lab(cfg: &LabConfig) -> Result<Vec<LabRun>, LabError> {
     Ok(runs)
 }
 
-/// Flies `model` open loop through `schedule` from `x0` with each method.
+/// Flies `model` open loop through `schedule` from `x0` with each method, each row recording
+/// the total thrust F [N] (the `u` of the MAT-file, the CSV's `F [N]` column).
 #[allow(clippy::too_many_arguments)]
 fn open_loop<D>(
     cfg: &LabConfig,
@@ -313,7 +314,8 @@ where
 {
     let flight = Flight {
         model: model.clone(),
-        controller: OpenLoop::thrusts(&schedule, &cfg.vehicle, cfg.g, &cfg.ratios)?,
+        controller: OpenLoop::thrusts(&schedule, &cfg.vehicle, cfg.g, &cfg.ratios)?
+            .recording_total_thrust(),
         timing: Timing::Continuous,
         reference: schedule.reference(),
         ground: Ground::Off,

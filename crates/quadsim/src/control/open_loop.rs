@@ -5,6 +5,10 @@ use super::{Controller, FlatOutput, Observation};
 use crate::model::{quad3d, Column, Thrusts, Vehicle};
 use crate::reference::{MissionError, Schedule, ThrustRatios};
 
+/// What an open-loop flight of the 1D or 2D model records per row when asked to
+/// ([`OpenLoop::recording_total_thrust`]): the total thrust F = ΣF_i the model is given [N].
+pub const TOTAL_THRUST: [Column; 1] = [Column::new("F", "Total thrust F", "N")];
+
 /// Constant commands, one per segment of the flight's reference ([`Schedule::reference`]).
 #[derive(Debug, Clone)]
 pub struct OpenLoop<I> {
@@ -66,6 +70,19 @@ impl OpenLoop<Thrusts> {
             &[],
             |_, _| {},
         ))
+    }
+}
+
+impl OpenLoop<Thrusts> {
+    /// The same commands, each row recording the total thrust F = ΣF_i [N] the model is given
+    /// ([`TOTAL_THRUST`]), as the closed-loop controllers record theirs (the lab's open-loop
+    /// runs; the states are the same).
+    pub fn recording_total_thrust(self) -> OpenLoop<Thrusts> {
+        OpenLoop {
+            recorded: &TOTAL_THRUST,
+            record: |u, out| out.push(u.total()),
+            ..self
+        }
     }
 }
 
