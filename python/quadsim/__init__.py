@@ -99,7 +99,8 @@ def run(
     (rad), ``yaw_rate`` (rad/s) and ``segment``. It returns four motor speeds [rad/s] for the
     3D model, four motor thrusts (or one total thrust) [N] for the 1D and 2D models. An
     exception it raises propagates with its traceback. With ``out``, the run's files are the
-    scenario's, with the MAT-file's ``params.controller`` set to ``"python"``.
+    scenario's, with the MAT-file's ``info.controller`` (and ``RunResult.info``) naming it
+    ``"python"``.
     """
     value, is_path = _scenario_arg(scenario)
     out = None if out is None else os.fspath(out)

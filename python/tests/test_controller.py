@@ -145,6 +145,8 @@ def test_a_python_controllers_run_writes_the_scenarios_files(tmp_path):
     assert any(n.endswith(".png") for n in names)
     m = scipy_io.loadmat(tmp_path / "out" / "py_controller.mat")
     assert np.array_equal(m["x"], r.x) and np.array_equal(m["u"], r.u)
-    assert m["params"]["controller"][0, 0][0] == "python"
+    controller = m["info"]["controller"][0, 0]
+    assert controller["name"][0, 0][0] == "python" and controller["key"][0, 0][0] == "python"
+    assert r.info["controller"] == {"name": "python", "key": "python", "rate_hz": 500.0, "gains": {}}
     r.save_mat(tmp_path / "again.mat")
     assert (tmp_path / "again.mat").read_bytes() == (tmp_path / "out" / "py_controller.mat").read_bytes()

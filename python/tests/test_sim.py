@@ -51,6 +51,43 @@ def test_run_equals_the_command_lines_mat_file_bitwise(path, tmp_path):
     assert not r.x.flags.writeable
 
 
+def test_info_is_the_mat_files_info_struct(tmp_path):
+    # A run: info names the columns and units as the result does, the method with its
+    # settings, the segments; .params is the same dict (its name before it became info).
+    r = quadsim.run(EXAMPLES / "altitude_pid_1d.toml", out=tmp_path)
+    info = r.info
+    assert info == r.params
+    assert info["name"] == r.name and info["model"] == "1D"
+    assert info["states"] == r.columns and info["state_units"] == r.units
+    assert info["inputs"] == r.input_columns and info["input_units"] == r.input_units
+    assert info["layout"] == "time down the rows"
+    assert info["controller"]["key"] == "altitude"
+    assert info["controller"]["gains"] == {"kp_1_per_s2": 4.0, "ki_1_per_s3": 0.1, "kd_1_per_s": 3.0}
+    assert [(m["start_s"], m["end_s"]) for m in info["modes"]] == [(0, 6), (6, 10), (10, 14)]
+    assert all(m["F_N"] is None and m["ratio"] is None for m in info["modes"])
+    m = scipy_io.loadmat(tmp_path / f"{r.name}.mat", simplify_cells=True)["info"]
+    assert list(m) == list(info)
+    assert list(m["states"]) == info["states"] and m["method"]["name"] == r.method
+    # A lab run: the open-loop thrust is recorded as u (column F), ratio·m·g.
+    lab = quadsim.lab()
+    v = next(v for v in quadsim.vehicles() if v["name"] == "crazyflie")
+    for stem, ratio in [("exercise1_ascend_euler", 1.2), ("exercise1_descend_ode45", 0.8)]:
+        e = lab[stem]
+        assert e.input_columns == ["F"] and e.input_units == ["N"]
+        assert e.u.shape == (len(e.t), 1)
+        assert np.all(e.u[:, 0] == ratio * (v["mass_kg"] * 9.81)), stem
+        assert e.info["modes"] == [
+            {"name": stem.split("_")[1], "start_s": 0.0, "end_s": 5.0, "ratio": ratio, "F_N": ratio * (v["mass_kg"] * 9.81)}
+        ]
+        assert e.info["exercise"] == 1.0 and e.info["inputs"] == ["F"]
+    ode = lab["exercise3_ode45"].info["method"]
+    assert ode == {"name": "ode45", "key": "ode45", "RelTol": 1e-3, "AbsTol": 1e-6, "MaxStep": None, "InitialStep": None, "Refine": 4.0}
+    assert lab["exercise3_euler"].info["method"] == {"name": "Forward Euler (N = 300)", "key": "euler", "dt_s": 0.05}
+    assert lab["exercise3_euler"].info["layout"] == "time across the columns"
+    # The lab's and the run's info have the same fields; the lab adds exercise and mode.
+    assert list(lab["exercise3_euler"].info) == list(info) + ["exercise", "mode"]
+
+
 def test_dict_and_toml_text_fly_as_the_file():
     import tomllib
 

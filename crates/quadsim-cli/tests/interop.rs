@@ -231,12 +231,56 @@ for qs_k = 1:rows(qs_runs)
                             && isstruct(info.vehicle) && isscalar(info.vehicle))
       qs_msg = 'info is not a 1x1 struct with a 1x1 struct info.vehicle';
     end
+    % docs/mat-files.md: the fields in order, the same as quadsim run's, then the lab's two.
+    qs_want = {{'name', 'description', 'model', 'vehicle', 'g_m_per_s2', 'method', 'controller', ...
+               'modes', 'states', 'state_units', 'inputs', 'input_units', 'layout', 'exercise', 'mode'}};
+    if isempty(qs_msg) && ~isequal(fieldnames(info)', qs_want)
+      qs_msg = ['info has the fields ' strjoin(fieldnames(info)', ', ')];
+    end
     % {{struct, its name, char fields, double scalar fields}}
     qs_fields = {{}};
     if isempty(qs_msg)
-      qs_fields = {{info, 'info', {{'mode', 'model', 'method', 'states'}}, {{'exercise', 'g_m_per_s2'}};
+      qs_fields = {{info, 'info', {{'name', 'description', 'mode', 'model', 'layout'}}, {{'exercise', 'g_m_per_s2'}};
+                   info.method, 'info.method', {{'name', 'key'}}, {{}};
+                   info.controller, 'info.controller', {{'name', 'key'}}, {{}};
                    info.vehicle, 'info.vehicle', {{'name', 'source'}}, ...
-                   {{'mass_kg', 'Ixx_kg_m2', 'arm_m', 'kF_N_per_rad2_s2', 'kM_Nm_per_rad2_s2'}}}};
+                   {{'mass_kg', 'Ixx_kg_m2', 'Iyy_kg_m2', 'Izz_kg_m2', 'arm_m', 'kF_N_per_rad2_s2', ...
+                     'kM_Nm_per_rad2_s2', 'motor_time_constant_s', 'omega_min_rad_s', 'omega_max_rad_s'}}}};
+    end
+    % The column names and units: cell arrays of strings, as many as the CSV's columns.
+    for qs_f = {{'states', 'state_units', 'inputs', 'input_units'}}
+      if isempty(qs_msg) && ~(iscellstr(info.(qs_f{{1}})) && rows(info.(qs_f{{1}})) == 1)
+        qs_msg = ['info.' qs_f{{1}} ' is not a 1xn cell array of strings'];
+      end
+    end
+    if isempty(qs_msg) && ~(numel(info.states) == qs_nx && numel(info.state_units) == qs_nx ...
+                            && numel(info.inputs) == columns(qs_csv) - 1 - qs_nx ...
+                            && numel(info.input_units) == numel(info.inputs))
+      qs_msg = 'info.states/inputs do not name the CSV columns';
+    end
+    if isempty(qs_msg) && ~(isstruct(info.modes) && rows(info.modes) == 1)
+      qs_msg = 'info.modes is not a 1xn struct array';
+    end
+    % The open-loop runs record the thrust F as u: ratio*m*g in each mode, m from info.vehicle
+    % and the ratio from the lab's defaults (not from the file); a switch time's row belongs to
+    % the mode that ends there.
+    if isempty(qs_msg) && ~strcmp(info.mode, 'closed_loop')
+      qs_ratio = struct('ascend', 1.2, 'hover', 1.0, 'descend', 0.8);
+      if ~(isequal(info.inputs, {{'F'}}) && isequal(info.input_units, {{'N'}}) && exist('u', 'var'))
+        qs_msg = 'an open-loop run does not record F [N] as u';
+      end
+      for qs_k = 1:numel(info.modes)
+        if ~isempty(qs_msg)
+          break;
+        end
+        qs_m = info.modes(qs_k);
+        qs_F = qs_ratio.(qs_m.name) * (info.vehicle.mass_kg * 9.81);
+        qs_sel = (t > qs_m.start_s | (t == qs_m.start_s & qs_k == 1)) & t <= qs_m.end_s;
+        if ~(any(qs_sel(:)) && all(abs(u(qs_sel) - qs_F) <= 4 * eps(qs_F)) && qs_m.F_N == qs_F ...
+             && qs_m.ratio == qs_ratio.(qs_m.name))
+          qs_msg = sprintf('F in mode %s is not %.17g N', qs_m.name, qs_F);
+        end
+      end
     end
     for qs_i = 1:rows(qs_fields)
       for qs_f = qs_fields{{qs_i, 3}}
@@ -256,12 +300,15 @@ for qs_k = 1:rows(qs_runs)
     end
     if isempty(qs_msg)
       if qs_euler
-        qs_ok = ~isempty(strfind(info.method, 'Forward Euler'));
+        qs_ok = ~isempty(strfind(info.method.name, 'Forward Euler')) && info.method.dt_s == 0.05 ...
+                && strcmp(info.layout, 'time across the columns');
       else
-        qs_ok = strcmp(info.method, 'ode45');
+        qs_ok = strcmp(info.method.name, 'ode45') && info.method.RelTol == 1e-3 ...
+                && info.method.AbsTol == 1e-6 && isempty(info.method.MaxStep) ...
+                && info.method.Refine == 4 && strcmp(info.layout, 'time down the rows');
       end
       if ~qs_ok
-        qs_msg = ['unexpected info.method ''' info.method ''''];
+        qs_msg = ['unexpected info.method ''' info.method.name ''' or info.layout ''' info.layout ''''];
       end
     end
     if isempty(qs_msg) && ~isequal(info.vehicle.mass_kg, 0.03)
@@ -273,7 +320,7 @@ for qs_k = 1:rows(qs_runs)
   end
   if isempty(qs_msg)
     printf('ok    %s.mat: t %dx%d, x %dx%d double, equal to the CSV; info.method ''%s''\n', ...
-           qs_name, size(t, 1), size(t, 2), size(x, 1), size(x, 2), info.method);
+           qs_name, size(t, 1), size(t, 2), size(x, 1), size(x, 2), info.method.name);
   else
     qs_fail = qs_fail + 1;
     printf('FAIL  %s.mat: %s\n', qs_name, qs_msg);
@@ -329,7 +376,8 @@ fn octave_loads_every_lab_mat_file_in_the_lab_shapes() {
 }
 
 /// A `quadsim run` MAT-file (3D, closed loop) as scipy reads it: t rows×1, x rows×17,
-/// u rows×4 (commanded motor speeds), and the `params` struct with its vehicle.
+/// u rows×4 (commanded motor speeds), and the `info` struct with its vehicle, controller (gains
+/// per axis) and the column names as cell arrays of strings.
 #[test]
 fn scipy_reads_a_scenario_run() {
     if Command::new("python3")
@@ -359,7 +407,7 @@ fn scipy_reads_a_scenario_run() {
     let script = r#"
 import sys, numpy as np, scipy.io
 m = scipy.io.loadmat(sys.argv[1])
-t, x, u, p = m["t"], m["x"], m["u"], m["params"]
+t, x, u, p = m["t"], m["x"], m["u"], m["info"]
 rows = t.shape[0]
 assert t.shape == (rows, 1) and t.dtype == np.float64, t.shape
 assert x.shape == (rows, 17) and x.dtype == np.float64, x.shape
@@ -368,9 +416,19 @@ csv = np.loadtxt(sys.argv[2], delimiter=",", skiprows=1)
 assert csv.shape == (rows, 1 + 17 + 4), csv.shape
 assert np.array_equal(csv[:, 0], t[:, 0]) and np.array_equal(csv[:, 1:18], x) and np.array_equal(csv[:, 18:], u)
 p = p[0, 0]
-assert str(p["model"][0]) == "3D" and str(p["controller"][0]) == "geometric", p
+c = p["controller"][0, 0]
+assert str(p["model"][0]) == "3D" and str(c["key"][0]) == "geometric", p
+assert c["gains"][0, 0]["kp_pos_1_per_s2"].tolist() == [[6.5, 6.5, 15.0]], c["gains"]
 v = p["vehicle"][0, 0]
 assert float(v["mass_kg"][0, 0]) == 0.03 and float(v["omega_max_rad_s"][0, 0]) == 2500.0
+names = [str(s[0]) for s in p["states"][0]]
+assert p["states"].dtype == object and len(names) == 17 and names[:3] == ["x", "y", "z"], names
+assert [str(s[0]) for s in p["inputs"][0]] == ["w1_cmd", "w2_cmd", "w3_cmd", "w4_cmd"], p["inputs"]
+header = open(sys.argv[2]).readline().strip().split(",")
+units = [str(s[0]) for s in p["state_units"][0]] + [str(s[0]) for s in p["input_units"][0]]
+inputs = [str(s[0]) for s in p["inputs"][0]]
+assert [f"{n} [{u}]" for n, u in zip(names + inputs, units)] == header[1:], header
+assert str(p["layout"][0]) == "time down the rows" 
 print("ok", rows, "rows")
 "#;
     let o = Command::new("python3")
@@ -437,7 +495,7 @@ print("ok")
 }
 
 /// A scenario name outside Unicode's Basic Multilingual Plane (issue 10, item 9): the run's
-/// MAT-file loads in scipy with its default arguments, and `params.name` is the name exactly
+/// MAT-file loads in scipy with its default arguments, and `info.name` is the name exactly
 /// (an emoji, a BMP letter and ASCII, so each of the writer's text encodings is in the file).
 #[test]
 fn scipy_reads_a_name_outside_the_bmp_back_exactly() {
@@ -468,9 +526,9 @@ fn scipy_reads_a_name_outside_the_bmp_back_exactly() {
 import sys, scipy.io
 want = sys.argv[2]
 m = scipy.io.loadmat(sys.argv[1])
-got = str(m["params"][0, 0]["name"][0])
+got = str(m["info"][0, 0]["name"][0])
 assert got == want, (got, want)
-assert str(m["params"][0, 0]["model"][0]) == "1D", m["params"]
+assert str(m["info"][0, 0]["model"][0]) == "1D", m["info"]
 print("ok", ascii(got))
 "#;
     let mat = out.join(format!("{name}.mat"));
@@ -495,11 +553,91 @@ print("ok", ascii(got))
         &script,
         format!(
             "lastwarn('');\nload({});\nwant = [{}];\n\
-             if ~isequal(double(params.name), want) || ~isempty(lastwarn())\n\
-             printf('FAIL name bytes %s, warning \"%s\"\\n', mat2str(double(params.name)), lastwarn()); exit(1);\n\
+             if ~isequal(double(info.name), want) || ~isempty(lastwarn())\n\
+             printf('FAIL name bytes %s, warning \"%s\"\\n', mat2str(double(info.name)), lastwarn()); exit(1);\n\
              end\nprintf('ok\\n');\n",
             octave_str(&mat.to_string_lossy()),
             bytes.join(" ")
+        ),
+    )
+    .unwrap();
+    let o = Command::new(&octave)
+        .args(["--norc", "--quiet", "--no-window-system"])
+        .arg(&script)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&o.stdout).starts_with("ok"),
+        "Octave: {}",
+        show(&o)
+    );
+}
+
+/// `quadsim lab` and `quadsim run` write one `info` struct (docs/mat-files.md): the same field
+/// names in the same order (the lab adds `exercise` and `mode` at the end), the same vehicle,
+/// method, controller and mode fields; read by scipy and, where installed, by Octave.
+#[test]
+fn lab_and_run_write_the_same_info_struct() {
+    if let Err(why) = scipy_available() {
+        assert!(!in_ci(), "CI must run this test: {why}");
+        println!("skipping: {why}");
+        return;
+    }
+    let root = TempDir::new("same-info");
+    let lab = run_lab(&root.0);
+    let out = root.0.join("run");
+    // An open-loop 1D scenario with forward Euler, as the lab's exercise 3.
+    let example =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/lab_1d_schedule.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .args(["run", example.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    let run_mat = fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "mat"))
+        .expect("quadsim run wrote a .mat");
+    let script = r#"
+import sys, scipy.io
+lab = scipy.io.loadmat(sys.argv[1])["info"]
+run = scipy.io.loadmat(sys.argv[2])["info"]
+names = lambda s: list(s.dtype.names)
+assert names(lab) == names(run) + ["exercise", "mode"], (names(lab), names(run))
+for f in ("vehicle", "method", "controller"):
+    assert names(lab[0, 0][f]) == names(run[0, 0][f]), (f, names(lab[0, 0][f]), names(run[0, 0][f]))
+assert names(lab[0, 0]["modes"]) == names(run[0, 0]["modes"]) == ["name", "start_s", "end_s", "ratio", "F_N"]
+print("ok", names(run))
+"#;
+    let o = Command::new("python3")
+        .args(["-c", script])
+        .arg(lab.join("exercise3_euler.mat"))
+        .arg(&run_mat)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok"));
+    let Some(octave) = find_octave() else {
+        println!("Octave part skipped: neither octave-cli nor octave is on PATH");
+        return;
+    };
+    let script = root.0.join("same_info.m");
+    fs::write(
+        &script,
+        format!(
+            "a = load({}); b = load({});\n\
+             fa = fieldnames(a.info)'; fb = fieldnames(b.info)';\n\
+             ok = isequal(fa, [fb, {{'exercise', 'mode'}}]);\n\
+             for f = {{'vehicle', 'method', 'controller', 'modes'}}\n\
+               ok = ok && isequal(fieldnames(a.info.(f{{1}})), fieldnames(b.info.(f{{1}})));\n\
+             end\n\
+             ok = ok && iscellstr(a.info.states) && iscellstr(b.info.states) && isequal(a.info.states, b.info.states);\n\
+             if ok, printf('ok\\n'); else printf('FAIL %s | %s\\n', strjoin(fa, ','), strjoin(fb, ',')); end\n",
+            octave_str(&lab.join("exercise3_euler.mat").to_string_lossy()),
+            octave_str(&run_mat.to_string_lossy())
         ),
     )
     .unwrap();

@@ -11,10 +11,17 @@ with `scipy.io.loadmat(path)` and DEFAULT arguments (what a student would type),
   `x` rows x states, with N+1 / rows = the CSV's data rows and states = its columns - 1;
 - their values are bitwise the CSV's values (the CSV is written in shortest round-trip form,
   so both hold the same doubles);
-- `info` is a struct with the fields exercise, mode, model, method, states, vehicle (a struct:
-  name, mass_kg, Ixx_kg_m2, arm_m, kF_N_per_rad2_s2, kM_Nm_per_rad2_s2, source) and
-  g_m_per_s2; its text fields decode cleanly; `info.method` contains "Forward Euler" (Euler
-  runs) or is "ode45"; `info.vehicle.mass_kg` is the vehicle's mass (0.03 kg by default).
+- `info` is a struct with exactly the fields docs/mat-files.md lists, in its order (the same as
+  `quadsim run`'s, then exercise and mode); its text fields decode cleanly; `info.vehicle` has
+  every vehicle parameter, `info.vehicle.mass_kg` the vehicle's mass (0.03 kg by default);
+  `info.states`, `state_units`, `inputs` and `input_units` are cell arrays of strings that
+  name the CSV's columns (`name [unit]`); `info.method` is a struct (name containing
+  "Forward Euler" with `dt_s` the step of `t`, or "ode45" with MATLAB's default options);
+  `info.layout` says the layout the shapes have;
+- the open-loop runs record the total thrust as `u` (the CSV's `F [N]` column): in each mode it
+  is the lab's ratio (ascend 1.2, hover 1.0, descend 0.8) times m·g, computed here from
+  `--mass-kg` and g = 9.81 m/s², and `info.modes` lists the modes with these thrusts; the
+  closed loop lists its two setpoints with no thrust (`[]`) and its PID's gains.
 
 It also checks that no stray temporary file (a name starting with '.') is left in DIR.
 Prints one line per file ("ok" or "FAIL: why") and a summary line, all to stdout; exits 1 on
@@ -41,16 +48,47 @@ RUNS = (
     + [(3, "schedule", "exercise3")]
     + [(3, "closed_loop", "exercise3_closed_loop")]
 )
-INFO_FIELDS = ("exercise", "mode", "model", "method", "states", "inputs", "vehicle", "g_m_per_s2")
+# docs/mat-files.md: `quadsim run`'s fields, then the lab's two.
+RUN_INFO_FIELDS = (
+    "name",
+    "description",
+    "model",
+    "vehicle",
+    "g_m_per_s2",
+    "method",
+    "controller",
+    "modes",
+    "states",
+    "state_units",
+    "inputs",
+    "input_units",
+    "layout",
+)
+INFO_FIELDS = RUN_INFO_FIELDS + ("exercise", "mode")
 VEHICLE_FIELDS = (
     "name",
     "mass_kg",
     "Ixx_kg_m2",
+    "Iyy_kg_m2",
+    "Izz_kg_m2",
     "arm_m",
     "kF_N_per_rad2_s2",
     "kM_Nm_per_rad2_s2",
+    "motor_time_constant_s",
+    "omega_min_rad_s",
+    "omega_max_rad_s",
     "source",
 )
+# The lab's default thrust ratios (docs/spec/lab.md) and gravity.
+RATIOS = {"ascend": 1.2, "hover": 1.0, "descend": 0.8}
+G = 9.81
+# The modes of each open-loop run: (name, start, end).
+MODES = {
+    "schedule": [("ascend", 0.0, 5.0), ("hover", 5.0, 10.0), ("descend", 10.0, 15.0)],
+    "ascend": [("ascend", 0.0, 5.0)],
+    "hover": [("hover", 0.0, 5.0)],
+    "descend": [("descend", 0.0, 5.0)],
+}
 VEHICLE_TEXT = ("name", "source")
 
 
@@ -140,6 +178,28 @@ def scalar(name, value):
     return float(value[0, 0])
 
 
+def empty(name, value):
+    """MATLAB's `[]`: a 0x0 double."""
+    check_double(name, value, (0, 0))
+
+
+def cellstr(name, value):
+    """A 1xn cell array of char rows as loadmat returns it by default: a (1, n) object array of
+    char arrays."""
+    if not (isinstance(value, np.ndarray) and value.dtype == object and value.ndim == 2 and value.shape[0] == 1):
+        raise Mismatch(f"{name}: expected a 1xn cell array, got {type(value).__name__} {value!r}")
+    return [text(f"{name}{{{i + 1}}}", v) for i, v in enumerate(value[0])]
+
+
+def struct_array(name, value, fields):
+    """A 1xn struct array as loadmat returns it by default: a (1, n) structured array."""
+    if not isinstance(value, np.ndarray) or value.dtype.names is None or value.shape[:1] != (1,):
+        raise Mismatch(f"{name}: expected a 1xn struct array, got {type(value).__name__} {value!r}")
+    if tuple(value.dtype.names) != tuple(fields):
+        raise Mismatch(f"{name}: fields {value.dtype.names}, expected {fields}")
+    return list(value[0])
+
+
 def struct(name, value, fields):
     """A 1x1 MATLAB struct as loadmat returns it by default: a (1, 1) structured array."""
     if not isinstance(value, np.ndarray) or value.dtype.names is None:
@@ -165,6 +225,50 @@ def raw_text(path, field_path):
         return str(v.reshape(-1)[0])
     except Exception as e:  # noqa: BLE001 - diagnostics only
         return f"<cannot decode: {e}>"
+
+
+def check_thrust(mode, info, t, u, inputs, mass):
+    """The controller and modes of `info`, and the thrust the open-loop runs record."""
+    controller = struct("info.controller", info["controller"], ("name", "key", "rate_hz", "gains"))
+    modes = struct_array("info.modes", info["modes"], ("name", "start_s", "end_s", "ratio", "F_N"))
+    empty("info.controller.rate_hz", controller["rate_hz"])
+    if mode == "closed_loop":
+        if text("info.controller.name", controller["name"]) != "altitude PID":
+            raise Mismatch("the closed loop's controller is not the altitude PID")
+        gains = controller["gains"][0, 0]
+        got = {k: scalar(k, gains[k]) for k in gains.dtype.names}
+        if got != {"kp_1_per_s2": 4.0, "ki_1_per_s3": 0.1, "kd_1_per_s": 3.0}:
+            raise Mismatch(f"info.controller.gains is {got!r}")
+        got = [(text("name", md["name"]), scalar("start_s", md["start_s"]), scalar("end_s", md["end_s"])) for md in modes]
+        if got != [("hold (0, 0, 2) m", 0.0, 10.0), ("hold (0, 0, 0) m", 10.0, 15.0)]:
+            raise Mismatch(f"info.modes of the closed loop are {got!r}")
+        for md in modes:
+            empty("info.modes.ratio", md["ratio"])
+            empty("info.modes.F_N", md["F_N"])
+        if inputs != ["thrust", "omega"]:
+            raise Mismatch(f"the closed loop's inputs are {inputs!r}")
+        return
+    if text("info.controller.name", controller["name"]) != "open loop":
+        raise Mismatch("an open-loop run's controller is not 'open loop'")
+    # A struct with no fields: loadmat gives a 1x1 object array holding None.
+    gains = controller["gains"]
+    if gains.shape != (1, 1) or gains.dtype.names is not None:
+        raise Mismatch(f"an open-loop run has gains: {gains!r}")
+    if inputs != ["F"]:
+        raise Mismatch(f"an open-loop run's inputs are {inputs!r}, expected ['F']")
+    want = MODES[mode]
+    if len(modes) != len(want):
+        raise Mismatch(f"info.modes has {len(modes)} modes, expected {len(want)}")
+    for k, (md, (name, start, end)) in enumerate(zip(modes, want)):
+        thrust = RATIOS[name] * (mass * G)
+        got = tuple(scalar(f, md[f]) for f in ("start_s", "end_s", "ratio", "F_N"))
+        if text("info.modes.name", md["name"]) != name or got != (start, end, RATIOS[name], thrust):
+            raise Mismatch(f"info.modes({k + 1}) is {md!r}, expected {name} {start}-{end} s at {thrust!r} N")
+        # A switch time's row belongs to the mode that ends there (the thrust that brought the
+        # vehicle to it); t = 0 to the first.
+        rows = ((t > start) | ((t == start) & (k == 0))) & (t <= end)
+        if not rows.any() or not np.all(np.abs(u[rows, 0] - thrust) <= 4 * np.finfo(float).eps * thrust):
+            raise Mismatch(f"F in {name} ({start}-{end} s) is not {RATIOS[name]}·m·g = {thrust!r} N: {np.unique(u[rows, 0])!r}")
 
 
 def check_run(folder, exercise, mode, method, stem, mass_kg):
@@ -195,17 +299,19 @@ def check_run(folder, exercise, mode, method, stem, mass_kg):
             names = sorted(k for k in m if not k.startswith("__"))
             raise Mismatch(f"variable '{var}' missing; file has {names}")
     t, x = m["t"], m["x"]
-    # The CSV holds the states, then the inputs that info.inputs names (closed-loop runs).
+    # The CSV holds the states, then the inputs that info.inputs names.
     info0 = struct("info", m["info"], INFO_FIELDS)
-    inputs_text = text("info.inputs", info0["inputs"])
-    n_inputs = len(inputs_text.split(", ")) if inputs_text else 0
+    inputs = cellstr("info.inputs", info0["inputs"])
+    input_units = cellstr("info.input_units", info0["input_units"])
+    n_inputs = len(inputs)
     states = data.shape[1] - 1 - n_inputs
     if states < 1:
         raise Mismatch(f"CSV has {data.shape[1] - 1} columns after t, info.inputs names {n_inputs} inputs")
     csv_x, csv_u = data[:, 1 : 1 + states], data[:, 1 + states :]
-    want_inputs = ", ".join(header[1 + states :])
-    if inputs_text != want_inputs:
-        raise Mismatch(f"info.inputs is {inputs_text!r}, the CSV header says {want_inputs!r}")
+    want_inputs = header[1 + states :]
+    got_inputs = [f"{n} [{u}]" for n, u in zip(inputs, input_units)]
+    if got_inputs != want_inputs:
+        raise Mismatch(f"info.inputs and input_units say {got_inputs!r}, the CSV header {want_inputs!r}")
     if n_inputs:
         if "u" not in m:
             raise Mismatch("info.inputs names inputs but variable 'u' is missing")
@@ -235,6 +341,11 @@ def check_run(folder, exercise, mode, method, stem, mass_kg):
         )
 
     info = struct("info", m["info"], INFO_FIELDS)
+    if tuple(m["info"].dtype.names) != INFO_FIELDS:
+        raise Mismatch(f"info has the fields {m['info'].dtype.names}, expected {INFO_FIELDS}")
+    if text("info.name", info["name"]) != stem:
+        raise Mismatch(f"info.name is {text('info.name', info['name'])!r}, expected {stem!r}")
+    text("info.description", info["description"])
     ex = scalar("info.exercise", info["exercise"])
     if ex != exercise:
         raise Mismatch(f"info.exercise is {ex!r}, expected {exercise}")
@@ -245,15 +356,38 @@ def check_run(folder, exercise, mode, method, stem, mass_kg):
     want_model = "2D" if exercise == 2 else "1D"
     if model != want_model:
         raise Mismatch(f"info.model is {model!r}, expected {want_model!r}")
-    got_method = text("info.method", info["method"])
-    if method == "euler" and "Forward Euler" not in got_method:
-        raise Mismatch(f"info.method is {got_method!r}, expected it to contain 'Forward Euler'")
-    if method == "ode45" and got_method != "ode45":
-        raise Mismatch(f"info.method is {got_method!r}, expected 'ode45'")
-    got_states = text("info.states", info["states"])
-    want_states = ", ".join(header[1 : 1 + states])
-    if got_states != want_states:
-        raise Mismatch(f"info.states is {got_states!r}, the CSV header says {want_states!r}")
+    layout = text("info.layout", info["layout"])
+    want_layout = "time across the columns" if method == "euler" else "time down the rows"
+    if layout != want_layout:
+        raise Mismatch(f"info.layout is {layout!r}, expected {want_layout!r}")
+    if method == "euler":
+        meth = struct("info.method", info["method"], ("name", "key", "dt_s"))
+        got_method = text("info.method.name", meth["name"])
+        if "Forward Euler" not in got_method:
+            raise Mismatch(f"info.method.name is {got_method!r}, expected it to contain 'Forward Euler'")
+        dt = scalar("info.method.dt_s", meth["dt_s"])
+        # The lab's segments are whole multiples of its step: t advances by dt_s.
+        if not np.allclose(np.diff(csv_t), dt, rtol=1e-9, atol=0):
+            raise Mismatch(f"info.method.dt_s is {dt!r}, but t advances by {np.diff(csv_t)[:3]!r}")
+    else:
+        fields = ("name", "key", "RelTol", "AbsTol", "MaxStep", "InitialStep", "Refine")
+        meth = struct("info.method", info["method"], fields)
+        got_method = text("info.method.name", meth["name"])
+        if got_method != "ode45":
+            raise Mismatch(f"info.method.name is {got_method!r}, expected 'ode45'")
+        got = (scalar("RelTol", meth["RelTol"]), scalar("AbsTol", meth["AbsTol"]), scalar("Refine", meth["Refine"]))
+        if got != (1e-3, 1e-6, 4.0):
+            raise Mismatch(f"info.method RelTol, AbsTol, Refine are {got!r}, expected MATLAB's 1e-3, 1e-6, 4")
+        empty("info.method.MaxStep", meth["MaxStep"])
+        empty("info.method.InitialStep", meth["InitialStep"])
+    if text("info.method.key", meth["key"]) != method:
+        raise Mismatch(f"info.method.key is not {method!r}")
+    got_states = cellstr("info.states", info["states"])
+    units = cellstr("info.state_units", info["state_units"])
+    want_states = header[1 : 1 + states]
+    if [f"{n} [{u}]" for n, u in zip(got_states, units)] != want_states:
+        raise Mismatch(f"info.states {got_states!r} and units {units!r}: the CSV header says {want_states!r}")
+    check_thrust(mode, info, csv_t, csv_u, inputs, mass_kg)
     vehicle = struct("info.vehicle", info["vehicle"], VEHICLE_FIELDS)
     for f in VEHICLE_TEXT:
         try:
@@ -263,14 +397,14 @@ def check_run(folder, exercise, mode, method, stem, mass_kg):
     for f in VEHICLE_FIELDS:
         if f not in VEHICLE_TEXT:
             v = scalar(f"info.vehicle.{f}", vehicle[f])
-            if not (math.isfinite(v) and v > 0):
+            if not (math.isfinite(v) and (v > 0 or (f == "omega_min_rad_s" and v == 0))):
                 raise Mismatch(f"info.vehicle.{f} is {v!r}, expected a positive number")
     got_mass = scalar("info.vehicle.mass_kg", vehicle["mass_kg"])
     if got_mass != mass_kg:
         raise Mismatch(f"info.vehicle.mass_kg is {got_mass!r}, expected {mass_kg!r}")
     g = scalar("info.g_m_per_s2", info["g_m_per_s2"])
-    if not (math.isfinite(g) and g > 0):
-        raise Mismatch(f"info.g_m_per_s2 is {g!r}, expected a positive number")
+    if g != G:
+        raise Mismatch(f"info.g_m_per_s2 is {g!r}, expected {G}")
 
     return (
         f"ok    {stem}.mat: t {fmt_shape(t.shape)}, x {fmt_shape(x.shape)} float64, "
