@@ -1,5 +1,5 @@
 //! The MAT writer (`quadsim::report::mat::MatFile`) on arbitrary names (any Unicode, any
-//! length), shapes, values and descriptions: `push` + `to_bytes`, and `write_streamed` into a
+//! length), shapes, values (doubles, text, structs, cell arrays, struct arrays) and descriptions: `push` + `to_bytes`, and `write_streamed` into a
 //! temporary folder. Never panics; an `Ok` file has a consistent structure (the 128-byte header,
 //! every element's tag length matching what follows) and reads back as what was pushed; the
 //! streamed file is the held file byte for byte; an `Err` leaves no file (partial or temporary)
@@ -28,6 +28,19 @@ enum Value {
     },
     Char(String),
     Struct(Vec<(String, Value)>),
+    /// `rows × cols` cells; with `exact`, `cells` is cycled or cut to `rows·cols` (at most 64).
+    Cell {
+        rows: u8,
+        cols: u8,
+        cells: Vec<Value>,
+        exact: bool,
+    },
+    /// A 1×n struct array; with `exact`, every element is cut or padded to the fields' count.
+    StructArray {
+        fields: Vec<String>,
+        elements: Vec<Vec<Value>>,
+        exact: bool,
+    },
 }
 
 /// The `MatValue`, nesting cut at depth 4 (the writer recurses into structs; the files quadsim
@@ -59,6 +72,47 @@ fn build(v: &Value, depth: usize) -> MatValue {
                 .collect(),
         ),
         Value::Struct(_) => MatValue::Struct(Vec::new()),
+        Value::Cell {
+            rows,
+            cols,
+            cells,
+            exact,
+        } if depth < 4 => {
+            let (rows, cols) = (*rows as usize, *cols as usize);
+            let mut cells: Vec<MatValue> = cells.iter().map(|c| build(c, depth + 1)).collect();
+            if *exact && rows * cols <= 64 {
+                cells = (0..rows * cols)
+                    .map(|i| {
+                        cells
+                            .get(i % cells.len().max(1))
+                            .cloned()
+                            .unwrap_or(MatValue::empty())
+                    })
+                    .collect();
+            }
+            MatValue::Cell { rows, cols, cells }
+        }
+        Value::StructArray {
+            fields,
+            elements,
+            exact,
+        } if depth < 4 => {
+            let elements = elements
+                .iter()
+                .map(|e| {
+                    let mut e: Vec<MatValue> = e.iter().map(|v| build(v, depth + 1)).collect();
+                    if *exact {
+                        e.resize(fields.len(), MatValue::text("pad"));
+                    }
+                    e
+                })
+                .collect();
+            MatValue::StructArray {
+                fields: fields.clone(),
+                elements,
+            }
+        }
+        Value::Cell { .. } | Value::StructArray { .. } => MatValue::empty(),
     }
 }
 
@@ -73,6 +127,15 @@ fn valid(v: &MatValue) -> bool {
         MatValue::Char(s) => s.chars().count() <= i32::MAX as usize,
         MatValue::Struct(fields) => {
             names_ok(fields.iter().map(|f| f.0.as_str())) && fields.iter().all(|f| valid(&f.1))
+        }
+        MatValue::Cell { rows, cols, cells } => {
+            rows.checked_mul(*cols) == Some(cells.len()) && cells.iter().all(valid)
+        }
+        MatValue::StructArray { fields, elements } => {
+            names_ok(fields.iter().map(String::as_str))
+                && elements
+                    .iter()
+                    .all(|e| e.len() == fields.len() && e.iter().all(valid))
         }
     }
 }

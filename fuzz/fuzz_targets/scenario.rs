@@ -1,6 +1,6 @@
 //! The scenario parser and validator (`quadsim::scenario::parse`) on arbitrary bytes as text.
 //! Never panics; an error is one line naming the file; a scenario it accepts answers the cheap
-//! accessors (its plan, reference, the SIMD flight, the `params` struct of its MAT-file, written
+//! accessors (its plan, reference, the SIMD flight, the `info` struct of its MAT-file, written
 //! and read back) without panicking. `Scenario::simulate` is not called: too slow for a fuzzer.
 
 #![no_main]
@@ -44,14 +44,18 @@ fuzz_target!(|data: &[u8]| {
         let _ = reference.target(segment, *t);
     }
     let _ = s.flight_3d();
-    // The MAT-file's params struct (from an empty trajectory of the scenario's method),
+    // The MAT-file's info struct (from an empty trajectory of the scenario's method),
     // written and read back: a name of any Unicode round-trips.
     let traj = Trajectory::new("euler", Vec::new(), Vec::new());
-    let mut m = MatFile::new(&format!("quadsim run {}", s.name));
-    m.push("params", scenario::run::params(&s, &traj));
+    let description = scenario::run::description(&s);
+    let mut m = MatFile::new(&description);
+    m.push(
+        "info",
+        scenario::run::info(&s, &traj, &description, scenario::run::controller(&s)),
+    );
     let bytes = m
         .to_bytes()
-        .expect("a scenario's params struct is valid MAT content");
+        .expect("a scenario's info struct is valid MAT content");
     let (_, vars) = read_mat(&bytes).unwrap_or_else(|e| panic!("{e}"));
     match &vars[0].1 {
         quadsim::report::mat::MatValue::Struct(fields) => {
@@ -63,6 +67,6 @@ fuzz_target!(|data: &[u8]| {
                 )
             );
         }
-        v => panic!("params read back as {v:?}"),
+        v => panic!("info read back as {v:?}"),
     }
 });

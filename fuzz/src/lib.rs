@@ -17,6 +17,7 @@ const MI_DOUBLE: u32 = 9;
 const MI_MATRIX: u32 = 14;
 const MI_UTF16: u32 = 17;
 const MI_UTF32: u32 = 18;
+const MX_CELL_CLASS: u32 = 1;
 const MX_STRUCT_CLASS: u32 = 2;
 const MX_CHAR_CLASS: u32 = 4;
 const MX_DOUBLE_CLASS: u32 = 6;
@@ -160,8 +161,20 @@ fn matrix(b: &[u8], p: &mut usize, end: usize) -> Result<(String, MatValue), Err
             };
             MatValue::Char(text)
         }
+        MX_CELL_CLASS => {
+            let mut cells = Vec::new();
+            for _ in 0..rows * cols {
+                let (sub, value) = matrix(b, &mut q, stop)?;
+                if !sub.is_empty() {
+                    return Err(format!("offset {at}: a cell has a name '{sub}'"));
+                }
+                cells.push(value);
+            }
+            MatValue::Cell { rows, cols, cells }
+        }
         MX_STRUCT_CLASS => {
-            if (rows, cols) != (1, 1) {
+            // quadsim writes 1×1 structs and 1×n struct arrays (a 1×1 one reads as a struct).
+            if rows != 1 {
                 return Err(format!("offset {at}: {rows}×{cols} struct"));
             }
             let (ty, len) = element(b, &mut q, stop)?;
@@ -182,15 +195,29 @@ fn matrix(b: &[u8], p: &mut usize, end: usize) -> Result<(String, MatValue), Err
                 let end_of_name = chunk.iter().position(|&c| c == 0).ok_or_else(|| {
                     format!("offset {at}: a field name without its terminating NUL")
                 })?;
-                let field = String::from_utf8(chunk[..end_of_name].to_vec())
-                    .map_err(|_| format!("offset {at}: field name"))?;
-                let (sub, value) = matrix(b, &mut q, stop)?;
-                if !sub.is_empty() {
-                    return Err(format!("offset {at}: field '{field}' has a name '{sub}'"));
-                }
-                fields.push((field, value));
+                fields.push(
+                    String::from_utf8(chunk[..end_of_name].to_vec())
+                        .map_err(|_| format!("offset {at}: field name"))?,
+                );
             }
-            MatValue::Struct(fields)
+            // Element by element, each element's fields in order.
+            let mut elements = Vec::new();
+            for _ in 0..cols {
+                let mut values = Vec::new();
+                for field in &fields {
+                    let (sub, value) = matrix(b, &mut q, stop)?;
+                    if !sub.is_empty() {
+                        return Err(format!("offset {at}: field '{field}' has a name '{sub}'"));
+                    }
+                    values.push(value);
+                }
+                elements.push(values);
+            }
+            if cols == 1 {
+                MatValue::Struct(fields.into_iter().zip(elements.remove(0)).collect())
+            } else {
+                MatValue::StructArray { fields, elements }
+            }
         }
         c => return Err(format!("offset {at}: class {c}")),
     };
@@ -259,6 +286,45 @@ pub fn same(a: &MatValue, b: &MatValue) -> bool {
                     .iter()
                     .zip(f2)
                     .all(|((n1, v1), (n2, v2))| n1 == n2 && same(v1, v2))
+        }
+        (
+            MatValue::Cell {
+                rows: r1,
+                cols: c1,
+                cells: x,
+            },
+            MatValue::Cell {
+                rows: r2,
+                cols: c2,
+                cells: y,
+            },
+        ) => r1 == r2 && c1 == c2 && x.len() == y.len() && x.iter().zip(y).all(|(a, b)| same(a, b)),
+        (
+            MatValue::StructArray {
+                fields: f1,
+                elements: e1,
+            },
+            MatValue::StructArray {
+                fields: f2,
+                elements: e2,
+            },
+        ) => {
+            f1 == f2
+                && e1.len() == e2.len()
+                && e1
+                    .iter()
+                    .zip(e2)
+                    .all(|(a, b)| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same(x, y)))
+        }
+        // A 1×1 struct array is a struct in the file.
+        (MatValue::StructArray { fields, elements }, s @ MatValue::Struct(_))
+        | (s @ MatValue::Struct(_), MatValue::StructArray { fields, elements })
+            if elements.len() == 1 =>
+        {
+            same(
+                &MatValue::Struct(fields.iter().cloned().zip(elements[0].clone()).collect()),
+                s,
+            )
         }
         _ => false,
     }
