@@ -129,9 +129,6 @@ class RunResult:
     def info(self) -> Dict[str, Any]:
         """The MAT-file's ``info`` struct (docs/mat-files.md) as a dict: structs are dicts, cell
         and struct arrays lists, text str, 1×1 doubles float, ``[]`` None."""
-    @property
-    def params(self) -> Dict[str, Any]:
-        """The same as ``info`` (the name of ``quadsim run``'s struct before it became ``info``)."""
     def save_mat(self, path: Any) -> None:
         """Write the run's MAT-file, byte for byte the command line's."""
     def to_pandas(self) -> Any:

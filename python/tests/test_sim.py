@@ -53,10 +53,9 @@ def test_run_equals_the_command_lines_mat_file_bitwise(path, tmp_path):
 
 def test_info_is_the_mat_files_info_struct(tmp_path):
     # A run: info names the columns and units as the result does, the method with its
-    # settings, the segments; .params is the same dict (its name before it became info).
+    # settings, the segments.
     r = quadsim.run(EXAMPLES / "altitude_pid_1d.toml", out=tmp_path)
     info = r.info
-    assert info == r.params
     assert info["name"] == r.name and info["model"] == "1D"
     assert info["states"] == r.columns and info["state_units"] == r.units
     assert info["inputs"] == r.input_columns and info["input_units"] == r.input_units

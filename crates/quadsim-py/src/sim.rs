@@ -203,11 +203,6 @@ impl RunResult {
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         mat_to_py(py, &self.info)
     }
-    /// The same as `info` (the name `quadsim run`'s struct had before it became `info`).
-    #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        mat_to_py(py, &self.info)
-    }
     /// Files written (empty unless an output folder was given).
     #[getter]
     fn files(&self) -> Vec<String> {
