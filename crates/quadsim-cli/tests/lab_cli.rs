@@ -45,9 +45,9 @@ fn lab_writes_every_deliverable() {
         let png = out.join(format!("{f}.png"));
         let (w, h) = png_size(&png);
         let expect_h = match f {
-            "exercise3_closed_loop_position" => 820,
-            _ if f.starts_with("exercise3") => 560,
-            _ => 1150,
+            "exercise3_closed_loop_position" => 1050,
+            _ if f.starts_with("exercise3") => 800,
+            _ => 1800,
         };
         assert_eq!((w, h), (1000, expect_h), "{f}");
         let svg = fs::read_to_string(out.join(format!("{f}.svg"))).unwrap();
@@ -59,6 +59,18 @@ fn lab_writes_every_deliverable() {
         for needle in ["Exercise", "Time t [s]", "ode45", "Forward Euler (N = "] {
             assert!(svg.contains(needle), "{f}.svg lacks {needle}");
         }
+        // Every figure has its difference subplots, labelled with units and their largest
+        // difference.
+        let diff = if f.contains("closed_loop") {
+            "Forward Euler − ode45 (max |Δ"
+        } else {
+            "Error against the exact"
+        };
+        assert!(svg.contains(diff), "{f}.svg lacks {diff}");
+        assert!(
+            svg.contains(" error [m") || svg.contains(" difference [m"),
+            "{f}.svg lacks a difference axis label"
+        );
         assert!(stdout.contains(&format!("{f}.png")), "stdout lists {f}.png");
     }
     for d in DATA {

@@ -383,114 +383,428 @@ fn panel(title: String, runs: &[&LabRun], j: usize) -> Panel {
                 label: r.traj.method.clone(),
                 x: r.traj.t.clone(),
                 y: r.traj.column(j),
-                style: if r.traj.method_key == "ode45" {
-                    Style::Markers
-                } else {
-                    Style::Line
-                },
+                style: method_style(r),
             })
             .collect(),
-        vlines: Vec::new(),
+        ..Panel::default()
     }
 }
 
+/// ode45 as markers (its rows are few and uneven), everything else as lines.
+fn method_style(r: &LabRun) -> Style {
+    if r.traj.method_key == "ode45" {
+        Style::Markers
+    } else {
+        Style::Line
+    }
+}
+
+/// Height of a difference subplot relative to its main one.
+const DIFF_WEIGHT: f64 = 0.7;
+
+/// Differences at most this share of the plotted quantity's size are rounding: the
+/// difference subplot then keeps a fixed ±1 % axis instead of stretching them over its height.
+const ROUNDING: f64 = 1e-9;
+
+/// The method's name without its step count ("Forward Euler (N = 100)" → "Forward Euler").
+fn method_name(r: &LabRun) -> &str {
+    r.traj.method.split(" (").next().unwrap_or(&r.traj.method)
+}
+
+/// The symbol of a state column, the last word of its label ("Height z" → "z").
+fn symbol(r: &LabRun, j: usize) -> &'static str {
+    let label = r.traj.columns[j].label;
+    label.rsplit(' ').next().unwrap_or(label)
+}
+
+/// A magnitude for a legend: three significant digits, scientific when small or large.
+fn magnitude(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&v) {
+        let decimals = (2.0 - v.log10().floor()).max(0.0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// The largest |value| (0 for none).
+fn max_abs(v: impl IntoIterator<Item = f64>) -> f64 {
+    v.into_iter().map(f64::abs).fold(0.0, f64::max)
+}
+
+/// A difference subplot under `main`: one curve per `(label, style, t, difference)`, the y axis
+/// labelled "`sym` error [unit]" (or "difference"), each legend giving its curve's largest
+/// |difference|. When every difference is rounding next to the main subplot's values
+/// ([`ROUNDING`]), the axis is ±1 % of their size and the title says so.
+fn diff_panel(
+    title: String,
+    main: &Panel,
+    what: &str,
+    sym: &str,
+    unit: &str,
+    curves: Vec<(String, Style, Vec<f64>, Vec<f64>)>,
+) -> Panel {
+    let scale = max_abs(main.series.iter().flat_map(|s| s.y.iter().copied()));
+    let scale = if scale > 0.0 { scale } else { 1.0 };
+    let largest = max_abs(curves.iter().flat_map(|c| c.3.iter().copied()));
+    let rounding = largest <= ROUNDING * scale;
+    let series = curves
+        .into_iter()
+        .map(|(label, style, x, y)| Series {
+            label: format!(
+                "{label} (max |Δ{sym}| = {} {unit})",
+                magnitude(max_abs(y.iter().copied()))
+            ),
+            x,
+            y,
+            style,
+        })
+        .collect();
+    let (title, y_range) = if rounding {
+        let half = nice(0.01 * scale);
+        (
+            format!("{title}: both within rounding"),
+            Some((-half, half)),
+        )
+    } else {
+        (title, None)
+    };
+    Panel {
+        title,
+        x_label: "Time t [s]".into(),
+        y_label: format!("{sym} {what} [{unit}]"),
+        series,
+        weight: DIFF_WEIGHT,
+        y_range,
+        ..Panel::default()
+    }
+}
+
+/// The 1-2-5 number nearest above `v` > 0 (0.0173 → 0.02).
+fn nice(v: f64) -> f64 {
+    let p = 10f64.powf(v.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&n| n >= v * (1.0 - 1e-12))
+        .unwrap_or(10.0 * p)
+}
+
+/// `main` for state column `j` of `runs`, followed by its error subplot: each run minus
+/// `exact` (the closed-form state at a time) at that run's own rows, so nothing is
+/// interpolated.
+fn with_exact_error(
+    main: Panel,
+    runs: &[&LabRun],
+    j: usize,
+    title: String,
+    exact: &dyn Fn(f64) -> Vec<f64>,
+) -> [Panel; 2] {
+    let curves = runs
+        .iter()
+        .map(|r| {
+            let y = r
+                .traj
+                .t
+                .iter()
+                .zip(r.traj.column(j))
+                .map(|(&t, v)| v - exact(t)[j])
+                .collect();
+            (
+                method_name(r).to_string(),
+                method_style(r),
+                r.traj.t.clone(),
+                y,
+            )
+        })
+        .collect();
+    let unit = runs[0].traj.columns[j].unit;
+    let diff = diff_panel(title, &main, "error", symbol(runs[0], j), unit, curves);
+    [main, diff]
+}
+
+/// The value at time `t` of forward Euler's solution `(ts, xs)` as the method defines it
+/// between its steps: the polygon through its rows (x_k + (t − t_k)·f_k is linear in t and
+/// reaches x_{k+1} at t_{k+1}). `ts` is increasing; outside it, the end value.
+fn euler_polygon(ts: &[f64], xs: &[f64], t: f64) -> f64 {
+    let k = ts.partition_point(|&tk| tk <= t);
+    if k == 0 {
+        return xs[0];
+    }
+    if k == ts.len() {
+        return xs[k - 1];
+    }
+    let (t0, t1) = (ts[k - 1], ts[k]);
+    let f = (t - t0) / (t1 - t0);
+    xs[k - 1] + f * (xs[k] - xs[k - 1])
+}
+
+/// `main` for state column `j`, followed by "Forward Euler − ode45" at the ode45 rows, forward
+/// Euler taken on its polygon ([`euler_polygon`]): for runs with no closed-form solution.
+fn with_euler_ode45_difference(
+    main: Panel,
+    runs: &[&LabRun],
+    j: usize,
+    title: String,
+) -> Vec<Panel> {
+    let euler = runs.iter().find(|r| r.traj.method_key == "euler");
+    let ode45 = runs.iter().find(|r| r.traj.method_key == "ode45");
+    let (Some(e), Some(o)) = (euler, ode45) else {
+        return vec![main];
+    };
+    let ez = e.traj.column(j);
+    let y = o
+        .traj
+        .t
+        .iter()
+        .zip(o.traj.column(j))
+        .map(|(&t, v)| euler_polygon(&e.traj.t, &ez, t) - v)
+        .collect();
+    let curves = vec![(
+        "Forward Euler − ode45".to_string(),
+        Style::Line,
+        o.traj.t.clone(),
+        y,
+    )];
+    let unit = e.traj.columns[j].unit;
+    let diff = diff_panel(title, &main, "difference", symbol(e, j), unit, curves);
+    vec![main, diff]
+}
+
+/// Total thrust of a lab mode [N] (four equal motors).
+fn mode_thrust(cfg: &LabConfig, mode: FlightMode) -> f64 {
+    mode.thrusts(&cfg.vehicle, cfg.g, &cfg.ratios).total()
+}
+
+/// The exact solution of the 1D model from rest under constant accelerations, one per
+/// segment `(duration [s], a [m/s²])` flown one after the other: in a segment starting at t_i
+/// with z_i, v_i, z = z_i + v_i·τ + a·τ²/2 and v_z = v_i + a·τ, τ = t − t_i. `[z, v_z]` at `t`.
+fn exact_1d(segments: &[(f64, f64)], t: f64) -> Vec<f64> {
+    let (mut t0, mut z0, mut v0) = (0.0, 0.0, 0.0);
+    for (i, &(d, a)) in segments.iter().enumerate() {
+        if t <= t0 + d || i + 1 == segments.len() {
+            let tau = t - t0;
+            return vec![z0 + v0 * tau + 0.5 * a * tau * tau, v0 + a * tau];
+        }
+        z0 += v0 * d + 0.5 * a * d * d;
+        v0 += a * d;
+        t0 += d;
+    }
+    vec![z0, v0]
+}
+
+/// The exact solution of the 2D model from `[0, 0, φ0, 0, 0, 0]` with four equal motor thrusts
+/// (total F): no roll moment, so φ stays φ0 and the acceleration is constant,
+/// a_y = −(F/m)·sin φ0, a_z = (F/m)·cos φ0 − g. `[y, z, φ, v_y, v_z, ω_φ]` at `t`.
+fn exact_2d(f_over_m: f64, phi0: f64, g: f64, t: f64) -> Vec<f64> {
+    let (ay, az) = (-f_over_m * phi0.sin(), f_over_m * phi0.cos() - g);
+    vec![
+        0.5 * ay * t * t,
+        0.5 * az * t * t,
+        phi0,
+        ay * t,
+        az * t,
+        0.0,
+    ]
+}
+
+/// An acceleration for a title: four significant digits at most ("1.962 m/s²", "−0.149 m/s²").
+fn accel(a: f64) -> String {
+    let a = if a.abs() < 1e-12 { 0.0 } else { a };
+    let decimals = if a == 0.0 {
+        0
+    } else {
+        (3.0 - a.abs().log10().floor()).max(0.0) as usize
+    };
+    let s = format!("{a:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        &s
+    };
+    format!("{} m/s²", s.replace('-', "−"))
+}
+
+/// Why the velocity errors are nil, for the open-loop velocity figures' notes.
+const VELOCITY_NOTE: &str = "Under a constant acceleration a, forward Euler's velocity is exact (v_k = v_0 + a·k·δ); its position lags by a·δ·t/2.";
+
+/// What the error subplots are, for the figures' notes.
+const ERROR_NOTE: &str = "Error subplots: each method minus the exact solution, at that method's own rows (nothing interpolated); each legend gives its curve's largest |Δ|.";
+
 /// The lab's figures, `(file stem, figure)` in the order they are written: two per exercise
-/// (position, velocity), then the closed-loop exercise 3's two.
+/// (position, velocity), then the closed-loop exercise 3's two. Every subplot of a state has
+/// a shorter subplot under it with the difference the methods make: each method's error
+/// against the exact solution where the model has one (the open-loop runs), forward Euler
+/// minus ode45 otherwise (the closed loop).
 pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
+    // An open-loop figure's note: `first`, what the error subplots are, and for velocities
+    // why they are nil.
+    let note = |kind: &str, first: &str| {
+        let mut s = format!("{first}\n{ERROR_NOTE}");
+        if kind == "velocity" {
+            s.push('\n');
+            s.push_str(VELOCITY_NOTE);
+        }
+        s
+    };
     let of = |ex: u8, mode: &str| -> Vec<&LabRun> {
         runs.iter()
             .filter(|r| r.exercise == ex && r.mode == mode)
             .collect()
     };
     let vehicle = &cfg.vehicle.name;
+    let m = cfg.vehicle.mass;
     let mut out = Vec::new();
-    // Exercise 1: a subplot per mode.
-    for (kind, j, what) in [
-        ("position", 0, "height z(t)"),
-        ("velocity", 1, "vertical velocity vz(t)"),
+    // Exercise 1: a subplot per mode, each with its error subplot.
+    for (kind, j, what, form) in [
+        ("position", 0, "height z(t)", "z = a·t²/2"),
+        ("velocity", 1, "vertical velocity vz(t)", "vz = a·t"),
     ] {
-        let panels = FlightMode::LAB
-            .iter()
-            .map(|m| panel(ratio_text(cfg, m.name()), &of(1, m.name()), j))
-            .collect();
+        let mut panels = Vec::new();
+        for mode in FlightMode::LAB {
+            let rs = of(1, mode.name());
+            if rs.is_empty() {
+                continue;
+            }
+            let a = mode_thrust(cfg, mode) / m - cfg.g;
+            let exact = move |t: f64| exact_1d(&[(5.0, a)], t);
+            let main = panel(ratio_text(cfg, mode.name()), &rs, j);
+            panels.extend(with_exact_error(
+                main,
+                &rs,
+                j,
+                format!("Error against the exact {form}, a = F/m − g = {}", accel(a)),
+                &exact,
+            ));
+        }
         out.push((
             format!("exercise1_{kind}"),
             lab_figure(
                 format!("Exercise 1: 1D quadcopter ({vehicle}), {what}"),
                 panels,
-                NO_GROUND,
-                1150,
+                note(kind, NO_GROUND),
+                1800,
             ),
         ));
     }
-    // Exercise 2: 2D hover, a subplot per component.
+    // Exercise 2: 2D hover, a subplot per component, each with its error subplot.
     let hover2 = of(2, "hover");
-    for (kind, cols, what) in [
-        ("position", [0usize, 1, 2], "position and attitude"),
-        ("velocity", [3, 4, 5], "velocities"),
-    ] {
-        let panels = cols
-            .iter()
-            .map(|&j| {
+    if !hover2.is_empty() {
+        let f_over_m = mode_thrust(cfg, FlightMode::Hover) / m;
+        let phi0 = cfg.initial_roll_deg.to_radians();
+        let (ay, az) = (-f_over_m * phi0.sin(), f_over_m * phi0.cos() - cfg.g);
+        let exact = move |t: f64| exact_2d(f_over_m, phi0, cfg.g, t);
+        let ay_text = format!("a_y = −(F/m)·sin φ0 = {}", accel(ay));
+        let az_text = format!("a_z = (F/m)·cos φ0 − g = {}", accel(az));
+        // The start, when it is not the handout's level one.
+        let start = if cfg.initial_roll_deg == 0.0 {
+            String::new()
+        } else {
+            format!(
+                ", from a roll of {}°",
+                crate::display::num(&cfg.initial_roll_deg)
+            )
+        };
+        for (kind, cols, what) in [
+            ("position", [0usize, 1, 2], "position and attitude"),
+            ("velocity", [3, 4, 5], "velocities"),
+        ] {
+            let mut panels = Vec::new();
+            for j in cols {
                 let c = hover2[0].traj.columns[j];
-                // The start, when it is not the handout's level one.
-                let start = if cfg.initial_roll_deg == 0.0 {
-                    String::new()
-                } else {
-                    format!(
-                        ", from a roll of {}°",
-                        crate::display::num(&cfg.initial_roll_deg)
-                    )
+                let form = match j {
+                    0 => format!("y = a_y·t²/2, {ay_text}"),
+                    1 => format!("z = a_z·t²/2, {az_text}"),
+                    2 => "φ = φ0 (equal thrusts: no roll moment)".into(),
+                    3 => format!("vy = a_y·t, {ay_text}"),
+                    4 => format!("vz = a_z·t, {az_text}"),
+                    _ => "ωφ = 0 (equal thrusts: no roll moment)".into(),
                 };
-                panel(
+                let main = panel(
                     format!("{} ({}{start})", c.label, ratio_text(cfg, "hover")),
                     &hover2,
                     j,
-                )
-            })
-            .collect();
-        out.push((
-            format!("exercise2_{kind}"),
-            lab_figure(
-                format!("Exercise 2: 2D quadcopter ({vehicle}) in hover, {what}"),
-                panels,
-                NO_GROUND,
-                1150,
-            ),
-        ));
+                );
+                panels.extend(with_exact_error(
+                    main,
+                    &hover2,
+                    j,
+                    format!("Error against the exact {form}"),
+                    &exact,
+                ));
+            }
+            out.push((
+                format!("exercise2_{kind}"),
+                lab_figure(
+                    format!("Exercise 2: 2D quadcopter ({vehicle}) in hover, {what}"),
+                    panels,
+                    note(kind, NO_GROUND),
+                    1800,
+                ),
+            ));
+        }
     }
-    // Exercise 3: one panel, mode changes marked.
+    // Exercise 3: one panel, mode changes marked, and its error subplot.
     let sched = of(3, "schedule");
-    for (kind, j, what) in [
-        ("position", 0, "height z(t)"),
-        ("velocity", 1, "vertical velocity vz(t)"),
-    ] {
-        let mut p = panel(
-            format!(
-                "Ascend ({}·m·g) 0–5 s, hover ({}·m·g) 5–10 s, descend ({}·m·g) 10–15 s",
-                ratio(cfg.ratios.ascend),
-                ratio(cfg.ratios.hover),
-                ratio(cfg.ratios.descend)
-            ),
-            &sched,
-            j,
-        );
-        p.vlines = vec![
+    if !sched.is_empty() {
+        let segments: Vec<(f64, f64)> = FlightMode::LAB
+            .iter()
+            .map(|&mode| (5.0, mode_thrust(cfg, mode) / m - cfg.g))
+            .collect();
+        let exact = |t: f64| exact_1d(&segments, t);
+        let marks = vec![
             VLine {
                 x: 5.0,
-                label: " hover".into(),
+                label: "hover".into(),
             },
             VLine {
                 x: 10.0,
-                label: " descend".into(),
+                label: "descend".into(),
             },
         ];
-        out.push((
-            format!("exercise3_{kind}"),
-            lab_figure(format!("Exercise 3: 1D quadcopter ({vehicle}), {what}"), vec![p], "Open loop: hover keeps the velocity reached in the ascent, so the vehicle keeps climbing. No ground.", 560),
-        ));
+        for (kind, j, what, form) in [
+            ("position", 0, "height z(t)", "z = z_i + v_i·τ + a_i·τ²/2"),
+            ("velocity", 1, "vertical velocity vz(t)", "vz = v_i + a_i·τ"),
+        ] {
+            let mut p = panel(
+                format!(
+                    "Ascend ({}·m·g) 0–5 s, hover ({}·m·g) 5–10 s, descend ({}·m·g) 10–15 s",
+                    ratio(cfg.ratios.ascend),
+                    ratio(cfg.ratios.hover),
+                    ratio(cfg.ratios.descend)
+                ),
+                &sched,
+                j,
+            );
+            p.vlines = marks.clone();
+            let mut panels = with_exact_error(
+                p,
+                &sched,
+                j,
+                format!(
+                    "Error against the exact {form} (mode i from t_i, τ = t − t_i, a_i = F_i/m − g)"
+                ),
+                &exact,
+            );
+            panels[1].vlines = marks.clone();
+            out.push((
+                format!("exercise3_{kind}"),
+                lab_figure(
+                    format!("Exercise 3: 1D quadcopter ({vehicle}), {what}"),
+                    panels.into(),
+                    note(
+                        kind,
+                        "Open loop: hover keeps the velocity reached in the ascent, so the vehicle keeps climbing. No ground.",
+                    ),
+                    800,
+                ),
+            ));
+        }
     }
-    // Exercise 3 closed loop: height with its setpoint, and the thrust; velocity.
+    // Exercise 3 closed loop: height with its setpoint and the thrust, velocity; no closed
+    // form, so the difference subplots are forward Euler − ode45.
     let closed = of(3, CLOSED_LOOP);
     if !closed.is_empty() {
         let h = cfg.hold_height;
@@ -500,12 +814,14 @@ pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
             y: vec![h, h, 0.0, 0.0],
             style: Style::Line,
         };
+        let diff_title = "Forward Euler − ode45 at the ode45 rows (Euler between its steps: the straight line of its step)";
         let mut pos = panel(
             format!("Altitude PID: climb to {h} m and hold, land at 10 s"),
             &closed,
             0,
         );
         pos.series.push(setpoint);
+        let mut pos_panels = with_euler_ode45_difference(pos, &closed, 0, diff_title.into());
         let thrust = Panel {
             title: "Commanded total thrust".into(),
             x_label: "Time t [s]".into(),
@@ -520,38 +836,36 @@ pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
                         .chunks(r.traj.input_columns.len())
                         .map(|u| u[0])
                         .collect(),
-                    style: if r.traj.method_key == "ode45" {
-                        Style::Markers
-                    } else {
-                        Style::Line
-                    },
+                    style: method_style(r),
                 })
                 .collect(),
-            vlines: Vec::new(),
+            ..Panel::default()
         };
+        pos_panels.push(thrust);
         let g = &cfg.altitude_gains;
         let note = format!(
-            "Closed loop (controller inside the ODE): kp = {} 1/s², ki = {} 1/s³, kd = {} 1/s; thrust limited to 4·kF·ω_max²; ground at z = 0.",
+            "Closed loop (controller inside the ODE): kp = {} 1/s², ki = {} 1/s³, kd = {} 1/s; thrust limited to 4·kF·ω_max²; ground at z = 0.\nNo exact solution: the difference subplot is forward Euler minus ode45, at the ode45 rows.",
             g.kp, g.ki, g.kd
         );
         out.push((
             "exercise3_closed_loop_position".into(),
             lab_figure(
                 format!("Exercise 3, closed loop: 1D quadcopter ({vehicle}), height z(t)"),
-                vec![pos, thrust],
+                pos_panels,
                 note.clone(),
-                820,
+                1050,
             ),
         ));
+        let vel = panel("Altitude PID: climb, hold, land".into(), &closed, 1);
         out.push((
             "exercise3_closed_loop_velocity".into(),
             lab_figure(
                 format!(
                     "Exercise 3, closed loop: 1D quadcopter ({vehicle}), vertical velocity vz(t)"
                 ),
-                vec![panel("Altitude PID: climb, hold, land".into(), &closed, 1)],
+                with_euler_ode45_difference(vel, &closed, 1, diff_title.into()),
                 note,
-                560,
+                800,
             ),
         ));
     }
@@ -621,4 +935,241 @@ pub fn final_states_table(report: &LabReport) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lab(roll: f64) -> (LabConfig, Vec<(String, Figure)>, Vec<LabRun>) {
+        let cfg = LabConfig {
+            initial_roll_deg: roll,
+            ..LabConfig::default()
+        };
+        let runs = simulate_lab(&cfg).unwrap();
+        let figs = figures(&cfg, &runs);
+        (cfg, figs, runs)
+    }
+
+    fn fig<'a>(figs: &'a [(String, Figure)], stem: &str) -> &'a Figure {
+        &figs.iter().find(|(s, _)| s == stem).unwrap().1
+    }
+
+    #[test]
+    fn every_state_subplot_has_a_difference_subplot_under_it() {
+        let (_, figs, _) = lab(0.0);
+        let stems: Vec<&str> = figs.iter().map(|(s, _)| s.as_str()).collect();
+        assert_eq!(
+            stems,
+            [
+                "exercise1_position",
+                "exercise1_velocity",
+                "exercise2_position",
+                "exercise2_velocity",
+                "exercise3_position",
+                "exercise3_velocity",
+                "exercise3_closed_loop_position",
+                "exercise3_closed_loop_velocity",
+            ]
+        );
+        for (stem, f) in &figs {
+            // (subplots, of which difference subplots)
+            let expect = match stem.as_str() {
+                "exercise3_closed_loop_position" => (3, 1), // z, z difference, thrust
+                s if s.starts_with("exercise3") => (2, 1),
+                _ => (6, 3),
+            };
+            let diffs = f.panels.iter().filter(|p| p.weight < 1.0).count();
+            assert_eq!((f.panels.len(), diffs), expect, "{stem}");
+            for (i, p) in f.panels.iter().enumerate() {
+                assert_eq!(p.x_label, "Time t [s]", "{stem}");
+                assert!(p.y_label.ends_with(']'), "{stem}: units in {}", p.y_label);
+                assert!(!p.title.is_empty());
+                if p.weight < 1.0 {
+                    // Under the main subplot of the same state.
+                    let main = &f.panels[i - 1];
+                    assert_eq!(main.weight, 1.0);
+                    let sym = main.y_label.rsplit(' ').nth(1).unwrap();
+                    assert!(p.y_label.starts_with(&format!("{sym} ")), "{}", p.y_label);
+                    if stem.contains("closed_loop") {
+                        assert_eq!(p.series.len(), 1);
+                        assert!(p.series[0]
+                            .label
+                            .starts_with("Forward Euler − ode45 (max |Δ"));
+                        assert!(p.y_label.contains(" difference ["));
+                    } else {
+                        // Both methods, each with its largest error.
+                        assert_eq!(p.series.len(), 2, "{stem}");
+                        assert!(p.series[0].label.starts_with("Forward Euler (max |Δ"));
+                        assert!(p.series[1].label.starts_with("ode45 (max |Δ"));
+                        assert!(p.title.starts_with("Error against the exact"));
+                        assert!(p.y_label.contains(" error ["));
+                    }
+                }
+            }
+        }
+        let ex1 = fig(&figs, "exercise1_position");
+        assert_eq!(ex1.panels[1].y_label, "z error [m]");
+        assert_eq!(
+            fig(&figs, "exercise2_position").panels[5].y_label,
+            "φ error [rad]"
+        );
+    }
+
+    /// Forward Euler under a constant acceleration a from rest: v_k = a·k·δ, so
+    /// z_k = δ·Σ_{i<k} v_i = a·δ²·k(k−1)/2, and the exact z(t_k) = a·(kδ)²/2: the error is
+    /// −a·δ²·k/2 = −a·δ·t_k/2, linear in time. ode45 (fifth order) is exact for a quadratic.
+    fn check_linear_error(series: &[Series], a: f64, dt: f64) {
+        let euler = &series[0];
+        assert_eq!(euler.x.len(), 101);
+        for k in [0usize, 1, 2, 37, 50, 100] {
+            let expect = -a * dt * dt * k as f64 / 2.0;
+            assert!(
+                (euler.y[k] - expect).abs() < 1e-12,
+                "k = {k}: {} against {expect}",
+                euler.y[k]
+            );
+            assert!((euler.x[k] - k as f64 * dt).abs() < 1e-12);
+        }
+        let ode45 = &series[1];
+        assert!(ode45.x.len() > 20);
+        assert!(ode45.y.iter().all(|e| e.abs() < 1e-12), "{:?}", ode45.y);
+    }
+
+    #[test]
+    fn exercise1_errors_are_the_closed_form_ones() {
+        let (_, figs, _) = lab(0.0);
+        let f = fig(&figs, "exercise1_position");
+        // Ascend 1.2·m·g, hover, descend 0.8·m·g: a = ±0.2·g.
+        let a = 0.2 * 9.81;
+        check_linear_error(&f.panels[1].series, a, 0.05);
+        check_linear_error(&f.panels[5].series, -a, 0.05);
+        assert!(f.panels[1].series[0].label.contains("max |Δz| = 0.245 m"));
+        assert!(f.panels[1].title.contains("a = F/m − g = 1.962 m/s²"));
+        assert_eq!(f.panels[1].y_range, None);
+        // Hover: nothing moves; the difference axis is fixed and the title says why.
+        let hover = &f.panels[3];
+        assert!(hover.series.iter().all(|s| s.y.iter().all(|&e| e == 0.0)));
+        assert_eq!(hover.y_range, Some((-0.01, 0.01)));
+        assert!(hover.title.ends_with("both within rounding"));
+        // Velocity: forward Euler's is exact under constant acceleration.
+        let v = fig(&figs, "exercise1_velocity");
+        for p in [&v.panels[1], &v.panels[5]] {
+            assert!(p.series.iter().all(|s| s.y.iter().all(|e| e.abs() < 1e-12)));
+            assert_eq!(p.y_range, Some((-0.1, 0.1)), "±1 % of 9.81 m/s, rounded up");
+        }
+    }
+
+    #[test]
+    fn exercise2_errors_are_the_tilted_thrust_closed_form_ones() {
+        let (_, figs, _) = lab(10.0);
+        let f = fig(&figs, "exercise2_position");
+        // Hover thrust F = m·g at a roll of 10°: a_y = −g·sin φ0, a_z = g·(cos φ0 − 1).
+        let phi0 = 10f64.to_radians();
+        let (ay, az) = (-9.81 * phi0.sin(), 9.81 * (phi0.cos() - 1.0));
+        check_linear_error(&f.panels[1].series, ay, 0.05);
+        check_linear_error(&f.panels[3].series, az, 0.05);
+        // φ stays φ0 exactly for both methods.
+        assert!(f.panels[5]
+            .series
+            .iter()
+            .all(|s| s.y.iter().all(|&e| e == 0.0)));
+        assert!(f.panels[1]
+            .title
+            .contains("a_y = −(F/m)·sin φ0 = −1.703 m/s²"));
+        let v = fig(&figs, "exercise2_velocity");
+        for i in [1, 3, 5] {
+            let p = &v.panels[i];
+            assert!(p.series.iter().all(|s| s.y.iter().all(|e| e.abs() < 1e-12)));
+        }
+    }
+
+    #[test]
+    fn exercise3_error_follows_the_modes() {
+        let (_, figs, _) = lab(0.0);
+        let p = &fig(&figs, "exercise3_position").panels[1];
+        let euler = &p.series[0];
+        assert_eq!(euler.x.len(), 301);
+        // −a·δ·t/2 while ascending, held while hovering, back to 0 while descending at −a.
+        let a = 0.2 * 9.81;
+        for (k, expect) in [
+            (100, -a * 0.05 * 5.0 / 2.0),
+            (150, -a * 0.05 * 5.0 / 2.0),
+            (200, -a * 0.05 * 5.0 / 2.0),
+            (250, -a * 0.05 * 2.5 / 2.0),
+            (300, 0.0),
+        ] {
+            assert!(
+                (euler.y[k] - expect).abs() < 1e-9,
+                "k = {k}: {}",
+                euler.y[k]
+            );
+        }
+        assert!(p.series[1].y.iter().all(|e| e.abs() < 1e-10));
+        assert_eq!(p.vlines.len(), 2);
+    }
+
+    #[test]
+    fn closed_forms_and_helpers() {
+        // Exercise 3 from rest: 24.525 m and 9.81 m/s at 5 s, +49.05 m by 10 s, 98.1 m and at
+        // rest at 15 s; continuous at the switches.
+        let a = 0.2 * 9.81;
+        let seg = [(5.0, a), (5.0, 0.0), (5.0, -a)];
+        let close =
+            |x: &[f64], y: [f64; 2]| (x[0] - y[0]).abs() < 1e-9 && (x[1] - y[1]).abs() < 1e-9;
+        assert!(close(&exact_1d(&seg, 5.0), [24.525, 9.81]));
+        assert!(close(&exact_1d(&seg, 10.0), [73.575, 9.81]));
+        assert!(close(&exact_1d(&seg, 15.0), [98.1, 0.0]));
+        assert!(close(&exact_1d(&seg, 5.0 + 1e-12), [24.525, 9.81]));
+        let x = exact_2d(9.81, 0.0, 9.81, 3.0);
+        assert_eq!(x, vec![-0.0, 0.0, 0.0, -0.0, 0.0, 0.0]);
+        // Euler's polygon: its rows, and straight lines between them.
+        let (ts, xs) = ([0.0, 0.5, 1.0], [1.0, 2.0, 0.0]);
+        assert_eq!(euler_polygon(&ts, &xs, 0.5), 2.0);
+        assert_eq!(euler_polygon(&ts, &xs, 0.25), 1.5);
+        assert_eq!(euler_polygon(&ts, &xs, 0.75), 1.0);
+        assert_eq!(euler_polygon(&ts, &xs, 1.0), 0.0);
+        assert_eq!(euler_polygon(&ts, &xs, 2.0), 0.0);
+        assert_eq!(magnitude(0.0), "0");
+        assert_eq!(magnitude(0.24525), "0.245");
+        assert_eq!(magnitude(0.018_63), "0.0186");
+        assert_eq!(magnitude(3.54e-15), "3.5e-15");
+        assert_eq!(magnitude(12.3456), "12.3");
+        assert_eq!(nice(0.0981), 0.1);
+        assert_eq!(nice(0.01), 0.01);
+        assert_eq!(nice(0.001_745), 0.002);
+        assert_eq!(nice(0.3), 0.5);
+        assert_eq!(accel(1.962), "1.962 m/s²");
+        assert_eq!(accel(-0.149_06), "−0.1491 m/s²");
+        assert_eq!(accel(1e-17), "0 m/s²");
+    }
+
+    #[test]
+    fn closed_loop_difference_is_euler_on_its_polygon_minus_ode45() {
+        let (_, figs, runs) = lab(0.0);
+        let p = &fig(&figs, "exercise3_closed_loop_position").panels[1];
+        let e = runs
+            .iter()
+            .find(|r| r.stem() == "exercise3_closed_loop_euler")
+            .unwrap();
+        let o = runs
+            .iter()
+            .find(|r| r.stem() == "exercise3_closed_loop_ode45")
+            .unwrap();
+        let d = &p.series[0];
+        assert_eq!(d.x, o.traj.t);
+        // At t = 0 both start at rest on the ground; at a row Euler has, its own value.
+        assert_eq!(d.y[0], 0.0);
+        let ez = e.traj.column(0);
+        let oz = o.traj.column(0);
+        for (i, &t) in o.traj.t.iter().enumerate() {
+            if let Some(k) = e.traj.t.iter().position(|&te| te == t) {
+                assert_eq!(d.y[i], ez[k] - oz[i]);
+            }
+        }
+        // A real difference, some centimetres, not rounding.
+        let m = max_abs(d.y.iter().copied());
+        assert!((0.01..0.2).contains(&m), "{m}");
+        assert_eq!(p.y_range, None);
+    }
 }

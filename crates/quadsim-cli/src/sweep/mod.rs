@@ -780,6 +780,7 @@ fn metrics_figure(name: &str, columns: &[Vec<f64>]) -> quadsim::report::figure::
                 style: Style::Line,
             }],
             vlines: Vec::new(),
+            ..Panel::default()
         });
     }
     let n = panels.len().max(1) as u32;

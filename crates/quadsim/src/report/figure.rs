@@ -2,8 +2,11 @@
 //! units), curves and a legend, rendered with plotters to PNG and SVG (cargo feature
 //! `figures`).
 //!
-//! Fonts are embedded (DejaVu Sans through plotters' `ab_glyph` feature), so rendering needs no
-//! system font. The legend goes into the corner of each subplot that its curves leave emptiest.
+//! plotters draws every figure as SVG; a PNG is that SVG rasterised, anti-aliased, by resvg
+//! (tiny-skia). Fonts are embedded (DejaVu Sans, for plotters' layout through its `ab_glyph`
+//! feature and for resvg's text), so rendering needs no system font. Subplots share the height
+//! by their weights. The legend goes into the place in each subplot that its curves leave
+//! emptiest, and the y axis grows to make room for it when no place is empty.
 
 use std::path::{Path, PathBuf};
 
@@ -41,7 +44,7 @@ pub struct VLine {
 }
 
 /// One subplot.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
     /// Subplot title.
     pub title: String,
@@ -53,6 +56,28 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Vertical marker lines.
     pub vlines: Vec<VLine>,
+    /// Share of the figure's height, relative to the other subplots' (default 1; a shorter
+    /// difference subplot under its main one has less). A weight that is not a positive
+    /// number counts as 1.
+    pub weight: f64,
+    /// A fixed y-axis range (low, high); `None` (default): from the data, padded. A difference
+    /// subplot whose curves are at rounding level sets one, so that 1e-15 is drawn flat on a
+    /// readable axis rather than stretched over the whole height.
+    pub y_range: Option<(f64, f64)>,
+}
+
+impl Default for Panel {
+    fn default() -> Self {
+        Panel {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            series: Vec::new(),
+            vlines: Vec::new(),
+            weight: 1.0,
+            y_range: None,
+        }
+    }
 }
 
 /// A curve in space, drawn in a perspective 3D view with z up.
@@ -73,7 +98,7 @@ pub struct Figure {
     pub title: String,
     /// Subplots, top to bottom.
     pub panels: Vec<Panel>,
-    /// A line of text under the subplots (an assumption the reader must know).
+    /// Text under the subplots (an assumption the reader must know); one line per `\n`.
     pub note: Option<String>,
     /// A 3D path drawn below the subplots (or alone when there are none).
     pub path3d: Option<Path3d>,

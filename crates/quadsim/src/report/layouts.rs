@@ -22,6 +22,7 @@ fn panel(traj: &Trajectory, title: &str, y_label: &str, comps: &[(String, Vec<f6
             })
             .collect(),
         vlines: Vec::new(),
+        ..Panel::default()
     }
 }
 
@@ -301,6 +302,7 @@ fn path_figure(
             style: Style::Line,
         }],
         vlines: Vec::new(),
+        ..Panel::default()
     };
     let mut panels = vec![path(
         i,

@@ -1,15 +1,27 @@
 //! Drawing figures with plotters (cargo feature `figures`).
+//!
+//! plotters draws a figure as SVG ([`svg`]); a PNG ([`png`]) is that SVG rasterised by resvg,
+//! which anti-aliases lines, markers and text (plotters' own bitmap backend does not), with the
+//! embedded DejaVu fonts loaded into its font database: no system font is looked up, and the
+//! PNG shows what the SVG shows.
 
-use std::sync::Once;
+use std::sync::{Arc, Once, OnceLock};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use resvg::{tiny_skia, usvg};
 
 use super::figure::{Figure, FigureError, Panel, Path3d, Style};
-use super::glyphs::GlyphBackend;
 
 /// Font family name under which the embedded DejaVu Sans is registered.
 const FONT: &str = "sans-serif";
+
+/// plotters draws on a canvas this many times the figure's size, with every length scaled
+/// alike, and the SVG's `viewBox` maps it back: plotters places everything on whole pixels,
+/// which on the figure's own grid makes anti-aliased lines visibly kinked.
+const S: u32 = 4;
+/// [`S`] as a float.
+const SF: f64 = S as f64;
 
 /// Colours of successive series (colour-blind-safe palette: blue, vermilion, green, purple).
 const PALETTE: [RGBColor; 4] = [
@@ -28,16 +40,46 @@ fn register_fonts() {
     });
 }
 
-/// The figure as PNG bytes (checked by the caller).
+/// resvg's font database: the embedded DejaVu Sans, regular and bold, as the generic
+/// `sans-serif` family (the one plotters' SVG names) and as the default font.
+fn fontdb() -> Arc<usvg::fontdb::Database> {
+    static DB: OnceLock<Arc<usvg::fontdb::Database>> = OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = usvg::fontdb::Database::new();
+        for bytes in [dejavu::sans::regular(), dejavu::sans::bold()] {
+            db.load_font_source(usvg::fontdb::Source::Binary(Arc::new(bytes)));
+        }
+        db.set_sans_serif_family("DejaVu Sans");
+        Arc::new(db)
+    })
+    .clone()
+}
+
+/// The figure as PNG bytes (checked by the caller): its SVG, rasterised.
 pub(super) fn png(fig: &Figure) -> Result<Vec<u8>, FigureError> {
-    register_fonts();
+    let svg = svg(fig)?;
     let (w, h) = (fig.width, fig.height);
-    let mut rgb = vec![0u8; 3 * w as usize * h as usize];
-    {
-        let root = GlyphBackend(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area();
-        fig.draw(&root)?;
-        root.present().map_err(|e| fig.draw_err(e))?;
-    }
+    let opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: fontdb(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(&svg, &opt).map_err(|e| fig.draw_err(e))?;
+    let mut pixmap = tiny_skia::Pixmap::new(w, h)
+        .ok_or_else(|| fig.draw_err(format!("cannot make a {w}×{h} image")))?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::identity(),
+        &mut pixmap.as_mut(),
+    );
+    // Opaque everywhere (a white background under everything), so the premultiplied RGBA is
+    // plain RGBA and the alpha can go.
+    let rgb: Vec<u8> = pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, w, h);
@@ -54,10 +96,21 @@ pub(super) fn svg(fig: &Figure) -> Result<String, FigureError> {
     register_fonts();
     let mut s = String::new();
     {
-        let root = SVGBackend::with_string(&mut s, (fig.width, fig.height)).into_drawing_area();
+        let (w, h) = (fig.width.saturating_mul(S), fig.height.saturating_mul(S));
+        let root = SVGBackend::with_string(&mut s, (w, h)).into_drawing_area();
         fig.draw(&root)?;
         root.present().map_err(|e| fig.draw_err(e))?;
     }
+    // The document's size is the figure's; its viewBox keeps the canvas's.
+    let (w, h) = (fig.width.saturating_mul(S), fig.height.saturating_mul(S));
+    let canvas = format!("<svg width=\"{w}\" height=\"{h}\"");
+    if !s.starts_with(&canvas) {
+        return Err(fig.draw_err("unexpected SVG header from plotters"));
+    }
+    s.replace_range(
+        ..canvas.len(),
+        &format!("<svg width=\"{}\" height=\"{}\"", fig.width, fig.height),
+    );
     Ok(s)
 }
 
@@ -72,28 +125,37 @@ impl Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError> {
         let e = |err| self.draw_err(err);
         root.fill(&WHITE).map_err(e)?;
-        let body = root
-            .titled(&self.title, (FONT, 26).into_font().style(FontStyle::Bold))
-            .map_err(e)?;
+        let body = titled(
+            root,
+            &self.title,
+            (FONT, 26.0 * SF).into_font().style(FontStyle::Bold),
+        )
+        .map_err(e)?;
         let body = match &self.note {
             Some(note) => {
+                let lines: Vec<&str> = note.lines().collect();
                 let (_, height) = body.dim_in_pixel();
-                let (main, foot) = body.split_vertically(height.saturating_sub(30));
-                foot.draw_text(
-                    note,
-                    &(FONT, 15)
-                        .into_font()
-                        .color(&BLACK.mix(0.75))
-                        .into_text_style(&foot),
-                    (16, 6),
-                )
-                .map_err(e)?;
+                let foot_h = (10 + 20 * lines.len() as u32) * S;
+                let (main, foot) = body.split_vertically(height.saturating_sub(foot_h));
+                let style = (FONT, 15.0 * SF)
+                    .into_font()
+                    .color(&BLACK.mix(0.75))
+                    .into_text_style(&foot);
+                for (i, line) in lines.iter().enumerate() {
+                    let at = (16 * S as i32, (6 + 20 * i as i32) * S as i32);
+                    foot.draw_text(line, &style, at).map_err(e)?;
+                }
                 main
             }
             None => body,
         };
-        let n = self.panels.len() + usize::from(self.path3d.is_some());
-        let areas = body.split_evenly((n.max(1), 1));
+        // Heights by weight; the 3D view, if any, weighs as much as a default subplot.
+        let mut weights: Vec<f64> = self.panels.iter().map(|p| p.weight).collect();
+        if self.path3d.is_some() || weights.is_empty() {
+            weights.push(1.0);
+        }
+        let (_, height) = body.dim_in_pixel();
+        let areas = body.split_by_breakpoints([] as [i32; 0], breakpoints(&weights, height));
         for (panel, area) in self.panels.iter().zip(areas.iter()) {
             self.draw_panel(panel, area)?;
         }
@@ -113,8 +175,8 @@ impl Figure {
         let (x, y, z) = (axis(0), axis(1), axis(2));
         // plotters' 3D charts have y up; ours has z up, so y and z swap places.
         let mut chart = ChartBuilder::on(area)
-            .caption(&p.title, (FONT, 19))
-            .margin(20)
+            .caption(&p.title, (FONT, 19.0 * SF))
+            .margin(20 * S)
             .build_cartesian_3d(x.0..x.1, z.0..z.1, y.0..y.1)
             .map_err(e)?;
         chart.with_projection(|mut m| {
@@ -128,11 +190,13 @@ impl Figure {
         let zf = |v: &f64| format!("y {}", tick_label(*v, y.1 - y.0));
         chart
             .configure_axes()
-            .label_style((FONT, 13))
+            .label_style((FONT, 13.0 * SF))
             .x_formatter(&xf)
             .y_formatter(&yf)
             .z_formatter(&zf)
-            .light_grid_style(BLACK.mix(0.08))
+            .bold_grid_style(BLACK.mix(0.2).stroke_width(S))
+            .light_grid_style(BLACK.mix(0.08).stroke_width(S))
+            .axis_panel_style(BLACK.mix(0.03))
             .max_light_lines(4)
             .draw()
             .map_err(e)?;
@@ -140,19 +204,23 @@ impl Figure {
         chart
             .draw_series(LineSeries::new(
                 p.points.iter().map(|q| (q[0], q[2], q[1])),
-                color.stroke_width(2),
+                color.stroke_width(2 * S),
             ))
             .map_err(e)?
             .label(&p.label)
             .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                PathElement::new(
+                    vec![(x, y), (x + 24 * S as i32, y)],
+                    color.stroke_width(2 * S),
+                )
             });
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
             .margin(LEGEND_MARGIN as u32)
+            .legend_area_size(LEGEND_ICON as u32)
             .background_style(WHITE.mix(0.9))
-            .border_style(BLACK.mix(0.4))
+            .border_style(BLACK.mix(0.4).stroke_width(S))
             .label_font((FONT, LEGEND_FONT))
             .draw()
             .map_err(e)?;
@@ -166,28 +234,50 @@ impl Figure {
     ) -> Result<(), FigureError> {
         let e = |err| self.draw_err(err);
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()), 0.0);
-        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.y.iter().copied()), 0.08);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&panel.title, (FONT, 19))
-            .margin(10)
-            .margin_right(28)
-            .x_label_area_size(48)
-            .y_label_area_size(84)
+        let (y0, y1) = match panel.y_range {
+            Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo < hi => (lo, hi),
+            _ => range(panel.series.iter().flat_map(|s| s.y.iter().copied()), 0.08),
+        };
+        // The caption and margins first, so that the plotting area's size is known before the
+        // chart is built: the legend's place, and the y range's room for it, depend on it.
+        let inner = titled(
+            &area.margin(10 * S, 10 * S, 10 * S, 28 * S),
+            &panel.title,
+            (FONT, 19.0 * SF).into_font(),
+        )
+        .map_err(e)?;
+        let (iw, ih) = inner.dim_in_pixel();
+        let plot_px = (
+            iw.saturating_sub(Y_LABEL_AREA).max(1),
+            ih.saturating_sub(X_LABEL_AREA).max(1),
+        );
+        let has_legend = panel.series.iter().any(|s| !s.label.is_empty());
+        let (corner, y1) = if has_legend {
+            legend_place(panel, plot_px, (x0, x1), (y0, y1))
+        } else {
+            ((0, 0), y1)
+        };
+        let mut chart = ChartBuilder::on(&inner)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
         let xfmt = |v: &f64| tick_label(*v, x1 - x0);
         let yfmt = |v: &f64| tick_label(*v, y1 - y0);
+        let y_labels = if plot_px.1 < 150 * S { 4 } else { 6 };
         chart
             .configure_mesh()
             .x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
             .x_labels(8)
-            .y_labels(6)
+            .y_labels(y_labels)
             .x_label_formatter(&xfmt)
             .y_label_formatter(&yfmt)
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .bold_line_style(BLACK.mix(0.12))
+            .label_style((FONT, 14.0 * SF))
+            .axis_desc_style((FONT, 16.0 * SF))
+            .axis_style(BLACK.stroke_width(S))
+            .set_all_tick_mark_size(5 * S)
+            .bold_line_style(BLACK.mix(0.12).stroke_width(S))
             .light_line_style(TRANSPARENT)
             .draw()
             .map_err(e)?;
@@ -197,17 +287,21 @@ impl Figure {
             chart
                 .draw_series(DashedLineSeries::new(
                     vec![(v.x, y0), (v.x, y1)],
-                    6,
-                    4,
-                    grey.stroke_width(1),
+                    6 * S,
+                    4 * S,
+                    grey.stroke_width(S),
                 ))
                 .map_err(e)?;
+            // Beside the line's top, a few pixels to its right.
             chart
-                .draw_series(std::iter::once(Text::new(
-                    v.label.clone(),
-                    (v.x, y1),
-                    (FONT, 13).into_font().color(&grey),
-                )))
+                .draw_series(std::iter::once(
+                    EmptyElement::at((v.x, y1))
+                        + Text::new(
+                            v.label.trim_start().to_string(),
+                            (4 * S as i32, 0),
+                            (FONT, 13.0 * SF).into_font().color(&grey),
+                        ),
+                ))
                 .map_err(e)?;
         }
 
@@ -224,45 +318,50 @@ impl Figure {
                 Style::Line => {
                     // Earlier lines are drawn wider, so a curve that coincides with a later one
                     // still shows as a coloured edge around it.
-                    let width = 2 + (lines - 1 - line_no);
+                    let width = (2 + (lines - 1 - line_no)) * S;
                     line_no += 1;
                     chart
                         .draw_series(LineSeries::new(pts, color.stroke_width(width)))
                         .map_err(e)?
                         .label(&s.label)
                         .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(width))
+                            PathElement::new(
+                                vec![(x, y), (x + 24 * S as i32, y)],
+                                color.stroke_width(width),
+                            )
                         });
                 }
                 Style::Markers => {
                     chart
-                        .draw_series(LineSeries::new(pts.clone(), color.mix(0.6).stroke_width(1)))
+                        .draw_series(LineSeries::new(pts.clone(), color.mix(0.6).stroke_width(S)))
                         .map_err(e)?;
                     chart
                         .draw_series(
                             pts.iter()
-                                .map(|&p| Circle::new(p, 4, color.stroke_width(1))),
+                                .map(|&p| Circle::new(p, 4 * S, color.stroke_width(S))),
                         )
                         .map_err(e)?
                         .label(&s.label)
                         .legend(move |(x, y)| {
-                            EmptyElement::at((x + 12, y))
-                                + Circle::new((0, 0), 4, color.stroke_width(1))
-                                + PathElement::new(vec![(-12, 0), (12, 0)], color.mix(0.6))
+                            let r = 12 * S as i32;
+                            EmptyElement::at((x + r, y))
+                                + Circle::new((0, 0), 4 * S, color.stroke_width(S))
+                                + PathElement::new(
+                                    vec![(-r, 0), (r, 0)],
+                                    color.mix(0.6).stroke_width(S),
+                                )
                         });
                 }
             }
         }
-        if panel.series.iter().any(|s| !s.label.is_empty()) {
-            let plot_px = chart.plotting_area().dim_in_pixel();
-            let corner = legend_position(panel, plot_px, (x0, x1), (y0, y1));
+        if has_legend {
             chart
                 .configure_series_labels()
-                .position(corner)
+                .position(SeriesLabelPosition::Coordinate(corner.0, corner.1))
                 .margin(LEGEND_MARGIN as u32)
                 .legend_area_size(LEGEND_ICON as u32)
                 .background_style(WHITE.mix(0.9))
-                .border_style(BLACK.mix(0.4))
+                .border_style(BLACK.mix(0.4).stroke_width(S))
                 .label_font((FONT, LEGEND_FONT))
                 .draw()
                 .map_err(e)?;
@@ -270,6 +369,50 @@ impl Figure {
         Ok(())
     }
 }
+
+/// Where areas of these weights, stacked, split `height` [px] (one break fewer than weights);
+/// a weight that is not a positive number counts as 1.
+fn breakpoints(weights: &[f64], height: u32) -> Vec<i32> {
+    let w: Vec<f64> = weights
+        .iter()
+        .map(|&w| if w.is_finite() && w > 0.0 { w } else { 1.0 })
+        .collect();
+    let total: f64 = w.iter().sum();
+    let mut acc = 0.0;
+    w[..w.len().saturating_sub(1)]
+        .iter()
+        .map(|w| {
+            acc += w;
+            (acc / total * f64::from(height)).round() as i32
+        })
+        .collect()
+}
+
+/// plotters' `DrawingArea::titled` with its padding scaled to the canvas: `text` centred at the
+/// top, `pad` above and below it (half the text's height, at most 5 figure px); the area under
+/// it.
+fn titled<'a, DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    font: FontDesc<'a>,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let style = font
+        .into_text_style(area)
+        .pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Top,
+        ));
+    let (w, _) = area.dim_in_pixel();
+    let (_, text_h) = area.estimate_text_size(text, &style)?;
+    let pad = (text_h / 2).min(5 * S);
+    area.draw_text(text, &style, ((w / 2) as i32, pad as i32))?;
+    Ok(area.split_vertically(text_h + 2 * pad).1)
+}
+
+/// Height of the x-axis label area (tick labels and axis title) and width of the y-axis one
+/// [px].
+const X_LABEL_AREA: u32 = 48 * S;
+const Y_LABEL_AREA: u32 = 84 * S;
 
 /// Data range, padded by `pad` of its span on both sides; a flat range gets a unit-free
 /// half-width so a constant curve sits in the middle of a readable axis.
@@ -295,6 +438,13 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
 /// A tick label with as many decimals as the axis span needs (two significant digits of the
 /// span), and no "-0".
 fn tick_label(v: f64, span: f64) -> String {
+    // A span too small for decimals to read (a difference subplot's): scientific notation.
+    if span > 0.0 && span < 1e-4 {
+        if v.abs() < 1e-3 * span {
+            return "0".into();
+        }
+        return format!("{v:.1e}");
+    }
     let decimals = if span > 0.0 {
         (1.0 - span.log10().floor()).clamp(0.0, 8.0) as usize
     } else {
@@ -312,28 +462,57 @@ fn tick_label(v: f64, span: f64) -> String {
     }
 }
 
-/// Legend text size [px].
-const LEGEND_FONT: f64 = 14.0;
-/// Legend inner margin [px] (plotters' `margin`), and the icon column width (its
-/// `legend_area_size` default).
-const LEGEND_MARGIN: f64 = 10.0;
-const LEGEND_ICON: f64 = 30.0;
+/// Legend text size [canvas px].
+const LEGEND_FONT: f64 = 14.0 * SF;
+/// Legend inner margin [canvas px] (plotters' `margin`), and the icon column width (its
+/// `legend_area_size`).
+const LEGEND_MARGIN: f64 = 8.0 * SF;
+const LEGEND_ICON: f64 = 30.0 * SF;
 
-/// Where the legend covers the fewest curve points.
+/// Where the legend goes, and the top of the y axis (`yr.1`, or higher to make room).
 ///
-/// The legend's box is estimated in pixels the way plotters lays it out (text width from the
-/// embedded font, plus the icon column and margins; 5 px from the plot's edges), for each of
-/// eight positions (corners first, then edge middles); every curve is sampled every pixel or so
-/// along its length; the position whose box holds the fewest samples wins (ties go to the
-/// earlier position).
-fn legend_position(
+/// The place covering the fewest curve points ([`legend_position`]); when every place covers
+/// some, the y axis is extended upwards until the data stays clear of an upper legend (so
+/// flat curves through the middle of a short subplot are not hidden). Not when that would
+/// take more than half the plot: then the least covered place is used as it is.
+fn legend_place(
     panel: &Panel,
     plot_px: (u32, u32),
     xr: (f64, f64),
     yr: (f64, f64),
-) -> SeriesLabelPosition {
-    use SeriesLabelPosition::*;
-    let (pw, ph) = (f64::from(plot_px.0), f64::from(plot_px.1));
+) -> ((i32, i32), f64) {
+    let (_, covered, at) = legend_position(panel, plot_px, xr, yr);
+    if covered == 0 {
+        return (at, yr.1);
+    }
+    let (_, h) = legend_size(panel);
+    let ph = f64::from(plot_px.1);
+    // The legend's box, its distance from the edge and clearance, and a marker's radius, as a
+    // share of the plot height.
+    let frac = (h + (6.0 + 6.0 + 5.0) * SF) / ph;
+    let top = panel
+        .series
+        .iter()
+        .flat_map(|s| s.y.iter().copied())
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !(top.is_finite() && frac < 0.5) {
+        return (at, yr.1);
+    }
+    // Data at or below `top` then sits below the top `frac` of the plot.
+    let top = top.max(yr.0);
+    let y1 = (top + (top - yr.0) * frac / (1.0 - frac)).max(yr.1);
+    let (_, covered2, at2) = legend_position(panel, plot_px, xr, (yr.0, y1));
+    if covered2 < covered {
+        (at2, y1)
+    } else {
+        (at, yr.1)
+    }
+}
+
+/// The legend box's estimated size in pixels, the way plotters lays it out: text width from
+/// the embedded font, plus the icon column and margins.
+fn legend_size(panel: &Panel) -> (f64, f64) {
     let labels: Vec<&str> = panel
         .series
         .iter()
@@ -344,8 +523,28 @@ fn legend_position(
         .iter()
         .map(|l| f64::from(super::glyphs::layout(l, FontStyle::Normal, LEGEND_FONT).0))
         .fold(0.0, f64::max);
-    let w = text_w + LEGEND_ICON + 2.0 * LEGEND_MARGIN;
-    let h = labels.len() as f64 * LEGEND_FONT * 1.25 + 2.0 * LEGEND_MARGIN;
+    (
+        text_w + LEGEND_ICON + 2.0 * LEGEND_MARGIN,
+        labels.len() as f64 * LEGEND_FONT * 1.25 + 2.0 * LEGEND_MARGIN,
+    )
+}
+
+/// Where the legend covers the fewest curve points: the place, how many it covers there, and
+/// the box's top-left corner in the plotting area [canvas px].
+///
+/// The legend's box ([`legend_size`]; 6 px from the plot's edges) is tried at eight positions
+/// (corners first, then edge middles); every curve is sampled every pixel or so along its
+/// length; the position whose box (with a few pixels of clearance) holds the fewest samples
+/// wins (ties go to the earlier position).
+fn legend_position(
+    panel: &Panel,
+    plot_px: (u32, u32),
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> (SeriesLabelPosition, usize, (i32, i32)) {
+    use SeriesLabelPosition::*;
+    let (pw, ph) = (f64::from(plot_px.0), f64::from(plot_px.1));
+    let (w, h) = legend_size(panel);
     let to_px = |x: f64, y: f64| {
         (
             (x - xr.0) / (xr.1 - xr.0) * pw,
@@ -362,22 +561,26 @@ fn legend_position(
         MiddleLeft,
         MiddleRight,
     ];
-    let mut best = (usize::MAX, UpperLeft);
+    // Distance of the legend from the plot's edges [canvas px].
+    const EDGE: f64 = 6.0 * SF;
+    let mut best = (usize::MAX, UpperLeft, (0, 0));
     for pos in candidates {
         let x0 = match pos {
-            UpperLeft | MiddleLeft | LowerLeft => 5.0,
+            UpperLeft | MiddleLeft | LowerLeft => EDGE,
             UpperMiddle | LowerMiddle => (pw - w) / 2.0,
-            _ => pw - w - 5.0,
+            _ => pw - w - EDGE,
         };
         let y0 = match pos {
-            UpperLeft | UpperMiddle | UpperRight => 5.0,
+            UpperLeft | UpperMiddle | UpperRight => EDGE,
             MiddleLeft | MiddleRight => (ph - h) / 2.0,
-            _ => ph - h - 5.0,
+            _ => ph - h - EDGE,
         };
-        // A few pixels of clearance around the box.
-        let (bx0, by0, bx1, by1) = (x0 - 6.0, y0 - 6.0, x0 + w + 6.0, y0 + h + 6.0);
+        // A few pixels of clearance around the box (a marker's radius and a little).
+        let c = 6.0 * SF;
+        let (bx0, by0, bx1, by1) = (x0 - c, y0 - c, x0 + w + c, y0 + h + c);
         let mut count = 0;
         for s in &panel.series {
+            let single = s.x.len() == 1;
             for (xs, ys) in s.x.windows(2).zip(s.y.windows(2)) {
                 let (ax, ay) = to_px(xs[0], ys[0]);
                 let (bx, by) = to_px(xs[1], ys[1]);
@@ -391,12 +594,25 @@ fn legend_position(
                     }
                 }
             }
+            if single {
+                let (px, py) = to_px(s.x[0], s.y[0]);
+                if px >= bx0 && px <= bx1 && py >= by0 && py <= by1 {
+                    count += 1;
+                }
+            }
+        }
+        // Vertical marker lines (and their labels, at the top) count as curves too.
+        for v in &panel.vlines {
+            let (px, _) = to_px(v.x, yr.0);
+            if px >= bx0 && px <= bx1 {
+                count += (by1.min(ph) - by0.max(0.0)).max(0.0) as usize;
+            }
         }
         if count < best.0 {
-            best = (count, pos);
+            best = (count, pos, (x0.round() as i32, y0.round() as i32));
         }
     }
-    best.1
+    (best.1, best.0, best.2)
 }
 
 #[cfg(test)]
@@ -430,6 +646,7 @@ mod tests {
                     x: 2.5,
                     label: "change".into(),
                 }],
+                ..Panel::default()
             }],
             note: Some("a note".into()),
             width: 640,
@@ -449,6 +666,129 @@ mod tests {
         );
     }
 
+    /// The PNG decoded: (width, height, RGB bytes).
+    fn decode(png_bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png_bytes))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    #[test]
+    fn png_lines_are_anti_aliased() {
+        // One steep line, so that every row it crosses has edge pixels.
+        let mut f = sample();
+        f.note = None;
+        f.panels[0].series.truncate(1);
+        f.panels[0].vlines.clear();
+        let (w, h, px) = decode(&f.to_png().unwrap());
+        assert_eq!((w, h), (640, 400));
+        let blue = PALETTE[0];
+        let (b, white) = ([blue.0, blue.1, blue.2], [255u8; 3]);
+        assert!(b.iter().all(|&c| c < 255));
+        let mut solid = 0;
+        let mut blended = 0;
+        for p in px.chunks_exact(3) {
+            if p == b {
+                solid += 1;
+            } else if p != white {
+                // A partly covered line pixel: the same share 0 < t < 1 of the line's blue
+                // over the white background in every channel.
+                let t: Vec<f64> = (0..3)
+                    .map(|c| f64::from(255 - p[c]) / f64::from(255 - b[c]))
+                    .collect();
+                if t.iter()
+                    .all(|&x| x > 0.05 && x < 0.95 && (x - t[0]).abs() < 0.05)
+                {
+                    blended += 1;
+                }
+            }
+        }
+        assert!(solid > 100, "{solid} fully covered pixels");
+        assert!(blended > 300, "{blended} partly covered line pixels");
+        // Many grey levels (text and grid edges), not the few of an aliased drawing.
+        let colours: std::collections::HashSet<&[u8]> = px.chunks_exact(3).collect();
+        assert!(colours.len() > 64, "{} colours", colours.len());
+    }
+
+    #[test]
+    fn svg_parses_at_the_figure_size() {
+        let f = sample();
+        let svg = f.to_svg().unwrap();
+        assert!(svg.starts_with("<svg width=\"640\" height=\"400\" viewBox=\"0 0 2560 1600\""));
+        let tree = usvg::Tree::from_str(&svg, &usvg::Options::default()).unwrap();
+        assert_eq!(tree.size().width(), 640.0);
+        assert_eq!(tree.size().height(), 400.0);
+    }
+
+    #[test]
+    fn subplots_share_the_height_by_weight() {
+        assert_eq!(breakpoints(&[1.0, 1.0], 100), vec![50]);
+        assert_eq!(breakpoints(&[1.0, 0.5, 1.0, 0.5], 300), vec![100, 150, 250]);
+        assert_eq!(breakpoints(&[1.0, f64::NAN, 0.0], 300), vec![100, 200]);
+        assert!(breakpoints(&[1.0], 300).is_empty());
+        // The figure draws a subplot of weight 0.5 half as tall: its caption sits where the
+        // breakpoint puts it.
+        let mut f = sample();
+        f.note = None;
+        let mut diff = f.panels[0].clone();
+        diff.title = "The difference".into();
+        diff.weight = 0.5;
+        f.panels.push(diff);
+        let svg = f.to_svg().unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let caption_y = |text: &str| {
+            doc.descendants()
+                .find(|n| n.has_tag_name("text") && n.text().is_some_and(|t| t.trim() == text))
+                .and_then(|n| n.attribute("y"))
+                .and_then(|y| y.parse::<f64>().ok())
+                .unwrap()
+                / SF
+        };
+        let (top, second) = (caption_y("z(t)"), caption_y("The difference"));
+        // Under the figure title (≈ 35 px), 2/3 of the remaining ≈ 365 px go to the first.
+        let body = 400.0 - top + 10.0;
+        assert!(
+            ((second - top) - body * 2.0 / 3.0).abs() < 12.0,
+            "{top} {second}"
+        );
+    }
+
+    #[test]
+    fn a_legend_with_no_free_place_gets_headroom() {
+        // Flat curves at the top, middle and bottom of a short plot: every place covers one.
+        let x: Vec<f64> = (0..=50).map(|i| i as f64 * 0.1).collect();
+        let p = Panel {
+            series: [("a", 0.0), ("b", -0.5), ("c", -1.0)]
+                .iter()
+                .map(|&(l, y)| Series {
+                    label: l.to_string(),
+                    x: x.clone(),
+                    y: vec![y; x.len()],
+                    style: Style::Line,
+                })
+                .collect(),
+            ..Panel::default()
+        };
+        let plot = (880 * S, 200 * S);
+        let yr = (-1.08, 0.08);
+        let (_, covered, _) = legend_position(&p, plot, (0.0, 5.0), yr);
+        assert!(covered > 0);
+        let (at, y1) = legend_place(&p, plot, (0.0, 5.0), yr);
+        assert!(y1 > 0.5, "{y1}");
+        let (_, covered, at2) = legend_position(&p, plot, (0.0, 5.0), (yr.0, y1));
+        assert_eq!((covered, at2), (0, at));
+        // With a free place the range is left alone.
+        let mut q = p.clone();
+        q.series.truncate(2);
+        let (_, y1) = legend_place(&q, plot, (0.0, 5.0), yr);
+        assert_eq!(y1, yr.1);
+    }
+
     #[test]
     fn mismatched_series_is_an_error() {
         let mut f = sample();
@@ -463,6 +803,9 @@ mod tests {
         assert_eq!(tick_label(2.5, 5.0), "2.5");
         assert_eq!(tick_label(0.25, 0.9), "0.25");
         assert_eq!(tick_label(150.0, 200.0), "150");
+        // Spans too small for decimals: scientific, and a clean zero.
+        assert_eq!(tick_label(2e-5, 4e-5), "2.0e-5");
+        assert_eq!(tick_label(-1e-21, 4e-5), "0");
         assert_eq!(range([0.0, 0.0].into_iter(), 0.1), (-1.0, 1.0));
         assert_eq!(
             range([0.0, 1e-17, -2e-17].into_iter(), 0.1),
@@ -476,7 +819,8 @@ mod tests {
     fn legend_avoids_the_curves() {
         // t² rises through the lower-left and upper-right corners: the legend goes upper left.
         let f = sample();
-        let pos = legend_position(&f.panels[0], (800, 300), (0.0, 5.0), (0.0, 25.1));
+        let (pos, _, _) =
+            legend_position(&f.panels[0], (800 * S, 300 * S), (0.0, 5.0), (0.0, 25.1));
         assert!(matches!(pos, SeriesLabelPosition::UpperLeft), "{pos:?}");
         // A falling diagonal leaves the upper-right and lower-left corners free; a rising one
         // the other two.
@@ -489,7 +833,7 @@ mod tests {
             y: down,
             style: Style::Line,
         }];
-        let pos = legend_position(&p, (880, 400), (0.0, 15.0), (-0.8, 10.8));
+        let (pos, _, _) = legend_position(&p, (880 * S, 400 * S), (0.0, 15.0), (-0.8, 10.8));
         assert!(
             matches!(
                 pos,
@@ -498,7 +842,7 @@ mod tests {
             "{pos:?}"
         );
         p.series[0].y = x.iter().map(|&t| t * 10.0 / 15.0).collect();
-        let pos = legend_position(&p, (880, 400), (0.0, 15.0), (-0.8, 10.8));
+        let (pos, _, _) = legend_position(&p, (880 * S, 400 * S), (0.0, 15.0), (-0.8, 10.8));
         assert!(
             matches!(
                 pos,
