@@ -844,7 +844,7 @@ pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
         pos_panels.push(thrust);
         let g = &cfg.altitude_gains;
         let note = format!(
-            "Closed loop (controller inside the ODE): kp = {} 1/s², ki = {} 1/s³, kd = {} 1/s; thrust limited to 4·kF·ω_max²; ground at z = 0.\nNo exact solution: the difference subplot is forward Euler minus ode45, at the ode45 rows; where the two touch down at different times, it spikes for a moment.",
+            "Closed loop (controller inside the ODE): kp = {} 1/s², ki = {} 1/s³, kd = {} 1/s; thrust limited to 4·kF·ω_max²; ground at z = 0.\nNo exact solution: the difference is forward Euler minus ode45, at the ode45 rows; it spikes where the two touch down at different times.",
             g.kp, g.ki, g.kd
         );
         out.push((
