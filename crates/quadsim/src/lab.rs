@@ -707,6 +707,12 @@ pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
                 crate::display::num(&cfg.initial_roll_deg)
             )
         };
+        // The level start moves nothing: say how to see the 2D dynamics.
+        let level = if cfg.initial_roll_deg == 0.0 {
+            " Level start: nothing moves (--roll DEG tilts it)."
+        } else {
+            ""
+        };
         for (kind, cols, what) in [
             ("position", [0usize, 1, 2], "position and attitude"),
             ("velocity", [3, 4, 5], "velocities"),
@@ -740,7 +746,7 @@ pub fn figures(cfg: &LabConfig, runs: &[LabRun]) -> Vec<(String, Figure)> {
                 lab_figure(
                     format!("Exercise 2: 2D quadcopter ({vehicle}) in hover, {what}"),
                     panels,
-                    note(kind, NO_GROUND),
+                    note(kind, &format!("{NO_GROUND}{level}")),
                     1800,
                 ),
             ));
