@@ -193,7 +193,7 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
             if m == FlightMode::Ascend {
                 comments.push(match r.traj.method_key {
                     "euler" => format!(
-                        "Ascending, forward Euler ends at z = {:.4} m against the exact {:.4} m: an error of {:.4} m ({:.2} %), the −a·Δt·t/2 = {:.4} m that the Euler sum predicts. Its velocity is exact ({:.4} m/s): v is linear in t, which Euler integrates without error.",
+                        "Ascending, forward Euler ends at z = {:.6} m against the exact {:.6} m: an error of {:.6} m ({:.2} %), the −a·Δt·t/2 = {:.6} m that the Euler sum predicts. Its velocity is exact to rounding ({:.6} m/s): v is linear in t, which Euler integrates without error.",
                         x[0], ze, x[0] - ze, 100.0 * (x[0] - ze) / ze, -a * cfg.euler_dt * tf / 2.0, x[1]
                     ),
                     _ => format!(
@@ -482,10 +482,11 @@ fn last(r: &LabRun) -> Result<(f64, &[f64]), ReportError> {
     r.traj.last().ok_or_else(|| ReportError::Empty(r.stem()))
 }
 
-/// A run's method, short for tables ("forward Euler", "ode45"; the rows column gives N + 1).
+/// A run's method, short for tables ("Euler" for forward Euler, "ode45"; the rows column gives
+/// N + 1).
 fn method(r: &LabRun) -> &'static str {
     match r.traj.method_key {
-        "euler" => "forward Euler",
+        "euler" => "Euler",
         "rk4" => "RK4",
         _ => "ode45",
     }

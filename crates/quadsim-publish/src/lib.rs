@@ -254,12 +254,16 @@ impl Document {
                     s.push_str("))\n");
                 }
                 Block::Figure {
-                    name, caption, alt, ..
+                    name,
+                    png,
+                    caption,
+                    alt,
                 } => {
                     let _ = writeln!(
                         s,
-                        "\n#figure(image({}, width: 92%, alt: {}), caption: {})",
+                        "\n#figure(image({}, {}, alt: {}), caption: {})",
                         string(&format!("/fig/{name}")),
+                        figure_size(png),
                         string(alt),
                         string(caption)
                     );
@@ -276,6 +280,27 @@ impl Document {
             }
         }
         s
+    }
+}
+
+/// The width of the text block [cm] (A4, 2 cm margins) and the tallest a figure may be on a
+/// page with its caption [cm].
+const TEXT_WIDTH_CM: f64 = 17.0;
+const FIGURE_HEIGHT_CM: f64 = 22.0;
+
+/// A figure's size on the page: 92 % of the text width, or less when that would make it taller
+/// than [`FIGURE_HEIGHT_CM`] (the lab's stacked figures are taller than wide). The PNG's own
+/// size comes from its IHDR chunk (bytes 16–23: width, height, big-endian).
+fn figure_size(png: &[u8]) -> String {
+    let dim = |at: usize| {
+        png.get(at..at + 4)
+            .map(|b| f64::from(u32::from_be_bytes([b[0], b[1], b[2], b[3]])))
+    };
+    match (dim(16), dim(20)) {
+        (Some(w), Some(h)) if w > 0.0 && h / w * 0.92 * TEXT_WIDTH_CM > FIGURE_HEIGHT_CM => {
+            format!("height: {FIGURE_HEIGHT_CM}cm")
+        }
+        _ => "width: 92%".to_string(),
     }
 }
 
@@ -345,6 +370,7 @@ fn cell(c: &str, header: bool) -> String {
 
 /// The report's page, text and HTML style, and its title block.
 const PREAMBLE: &str = r##"#set page(paper: "a4", margin: (x: 2cm, y: 2cm), numbering: "1 / 1")
+// The figure sizes in lib.rs (TEXT_WIDTH_CM, FIGURE_HEIGHT_CM) assume these margins.
 #set text(font: "Libertinus Serif", size: 10.5pt, lang: "en")
 #set par(justify: true)
 #set heading(numbering: "1.1")
@@ -358,6 +384,7 @@ const PREAMBLE: &str = r##"#set page(paper: "a4", margin: (x: 2cm, y: 2cm), numb
 }
 #show figure: set block(breakable: false)
 #show figure.where(kind: table): set figure.caption(position: top)
+#show table: set text(size: 9pt)
 #set table(stroke: (x, y) => if y == 0 { (bottom: 0.6pt) } else { none }, inset: (x: 5pt, y: 3pt))
 #show math.equation.where(block: true): it => context {
   if target() == "html" { html.elem("div", attrs: (class: "equation"), html.frame(it)) } else { it }
@@ -525,6 +552,21 @@ mod tests {
             "{}",
             p.html
         );
+    }
+
+    #[test]
+    fn tall_figures_are_limited_by_height_wide_ones_by_width() {
+        let png = |w: u32, h: u32| {
+            let mut b = vec![0u8; 16];
+            b.extend(w.to_be_bytes());
+            b.extend(h.to_be_bytes());
+            b
+        };
+        // 1000 × 1800 at 92 % of 17 cm would be 28.2 cm tall.
+        assert_eq!(figure_size(&png(1000, 1800)), "height: 22cm");
+        // 1000 × 800: 12.5 cm.
+        assert_eq!(figure_size(&png(1000, 800)), "width: 92%");
+        assert_eq!(figure_size(b"not a png"), "width: 92%");
     }
 
     #[test]
