@@ -693,42 +693,41 @@ impl Grader<'_> {
             Orientation::Down => "time down the rows",
         };
         let mixed = t_orient != x_orient;
-        match method {
-            Method::Euler | Method::Rk4 | Method::SemiImplicit => {
-                let ok = x_orient == Orientation::Across && !mixed;
-                self.check(
-                    "layout",
-                    ok,
-                    if ok {
-                        format!("{shape}: {}, as the handout's loop fills x(:,k+1)", how(x_orient))
+        // The layout each kind of method is written in: a loop fills x(:, k+1) (time across);
+        // [t, x] = ode45(...) returns time down the rows.
+        let layout = match method {
+            Method::Euler | Method::Rk4 | Method::SemiImplicit => Some((
+                Orientation::Across,
+                "as the handout's loop fills x(:,k+1)",
+                format!("the handout's Euler loop gives t 1×(N+1) and x {states}×(N+1)"),
+            )),
+            Method::Ode45 | Method::OtherAdaptive => Some((
+                Orientation::Down,
+                "as [t, x] = ode45(...) returns them",
+                format!("[t, x] = ode45(...) gives t as a column and x rows×{states}"),
+            )),
+            Method::Unknown => None,
+        };
+        match layout {
+            Some((want, made, expected)) => {
+                let ok = x_orient == want && !mixed;
+                let text = if ok {
+                    format!("{shape}: {}, {made}", how(x_orient))
+                } else {
+                    let t_too = if mixed {
+                        format!(", {} with {}", tv.name, how(t_orient))
                     } else {
-                        format!(
-                            "{shape}: {}{}; the handout's Euler loop gives t 1×(N+1) and x {}×(N+1) (time across the columns): transposed",
-                            how(x_orient),
-                            if mixed { format!(", {} with {}", tv.name, how(t_orient)) } else { String::new() },
-                            states
-                        )
-                    },
-                );
+                        String::new()
+                    };
+                    format!(
+                        "{shape}: {}{t_too}; {expected} ({}): transposed",
+                        how(x_orient),
+                        how(want)
+                    )
+                };
+                self.check("layout", ok, text);
             }
-            Method::Ode45 | Method::OtherAdaptive => {
-                let ok = x_orient == Orientation::Down && !mixed;
-                self.check(
-                    "layout",
-                    ok,
-                    if ok {
-                        format!("{shape}: {}, as [t, x] = ode45(...) returns them", how(x_orient))
-                    } else {
-                        format!(
-                            "{shape}: {}{}; [t, x] = ode45(...) gives t as a column and x rows×{} (time down the rows): transposed",
-                            how(x_orient),
-                            if mixed { format!(", {} with {}", tv.name, how(t_orient)) } else { String::new() },
-                            states
-                        )
-                    },
-                );
-            }
-            Method::Unknown => {
+            None => {
                 self.check("layout", !mixed, format!("{shape}: {}", how(x_orient)));
             }
         }
