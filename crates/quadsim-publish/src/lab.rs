@@ -121,26 +121,40 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
         AbsTol::PerComponent(v) => v.iter().map(|a| sci(*a)).collect::<Vec<_>>().join(", "),
     };
     let n5 = (5.0 / cfg.euler_dt).round();
+    // The methods as a table of settings, one column each, so that every cell is short.
     d.blocks.push(Block::Table(Table {
-        caption: "Integration methods".into(),
-        header: vec!["method".into(), "settings".into()],
+        caption: "Integration methods (ode45: MATLAB's defaults unless changed)".into(),
+        header: [
+            "method",
+            "step",
+            "RelTol",
+            "AbsTol",
+            "MaxStep",
+            "InitialStep",
+            "Refine",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows: vec![
             row([
                 "forward Euler",
-                &format!(
-                    "Δt = {} s (N = {n5} steps per 5 s)",
-                    num(cfg.euler_dt)
-                ),
+                &format!("Δt = {} s (N = {n5} per 5 s)", num(cfg.euler_dt)),
+                "–",
+                "–",
+                "–",
+                "–",
+                "–",
             ]),
             row([
                 "ode45",
-                &format!(
-                    "RelTol = {}, AbsTol = {abs}, MaxStep = {}, InitialStep = {}, Refine = {} (MATLAB's defaults unless changed)",
-                    sci(o.rel_tol),
-                    o.max_step.map_or("(t_f − t_0)/10".to_string(), |h| format!("{} s", num(h))),
-                    o.initial_step.map_or("automatic".to_string(), |h| format!("{} s", num(h))),
-                    o.refine
-                ),
+                "adaptive",
+                &sci(o.rel_tol),
+                &abs,
+                &o.max_step
+                    .map_or("(t_f − t_0)/10".to_string(), |h| format!("{} s", num(h))),
+                &o.initial_step
+                    .map_or("automatic".to_string(), |h| format!("{} s", num(h))),
+                &o.refine.to_string(),
             ]),
         ],
         right: vec![],
@@ -249,7 +263,7 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
     d.para(vec![
         Inline::Text(format!(
             "Hover thrust F = {}·m·g on all four motors, from rest with an initial roll φ0 = {} ° \
-             (`--roll`). Equal thrusts give no moment, so φ stays φ0 and the accelerations are \
+             (option --roll). Equal thrusts give no moment, so φ stays φ0 and the accelerations are \
              constant: ",
             num(cfg.ratios.hover),
             num(roll)

@@ -395,7 +395,7 @@ const PREAMBLE: &str = r##"#set page(paper: "a4", margin: (x: 2cm, y: 2cm), numb
 h1 { font-size: 1.8em; margin-bottom: 0.2em; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; } h3 { margin-top: 1.5em; }
 p.subtitle { margin: 0.1em 0; color: #444; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; height: auto; } figcaption { text-align: center; font-size: 0.95em; color: #333; }
-table { border-collapse: collapse; margin: 0.5em auto; font-variant-numeric: tabular-nums; } th, td { padding: 2px 8px; } thead th, tr:first-child th { border-bottom: 1px solid #444; }
+table { border-collapse: collapse; margin: 0.5em auto; font-variant-numeric: tabular-nums; } th, td { padding: 2px 8px; } td { white-space: nowrap; } thead th, tr:first-child th { border-bottom: 1px solid #444; }
 div.equation { display: flex; justify-content: center; margin: 0.8em 0; }
 pre { background: #f5f5f5; padding: 6px 8px; overflow-x: auto; font-size: 0.85em; } code { font-size: 0.9em; }")
     html.elem("h1", title)
