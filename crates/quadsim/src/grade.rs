@@ -426,24 +426,8 @@ impl Grader<'_> {
         xv: &MatVariable,
         note: String,
     ) -> Option<(String, Option<u8>)> {
-        let (tdims, treal, timag, tclass) = match &tv.value {
-            MatData::Numeric {
-                dims,
-                real,
-                imag,
-                class,
-            } => (dims, real, imag, *class),
-            _ => return None,
-        };
-        let (xdims, xreal, ximag, xclass) = match &xv.value {
-            MatData::Numeric {
-                dims,
-                real,
-                imag,
-                class,
-            } => (dims, real, imag, *class),
-            _ => return None,
-        };
+        let (tdims, treal, timag, tclass) = numeric(tv)?;
+        let (xdims, xreal, ximag, xclass) = numeric(xv)?;
         // Shapes.
         let is_vec = tdims.len() == 2 && (tdims[0] == 1 || tdims[1] == 1);
         let n = treal.len();
@@ -1611,5 +1595,26 @@ fn expected_text(mode: &str) -> &'static str {
         "ascend" => "ascend has thrust above m·g, so a = (ratio − 1)·g > 0",
         "hover" => "hover has thrust m·g, so a = 0",
         _ => "descend has thrust below m·g, so −g ≤ a < 0",
+    }
+}
+
+/// A numeric variable's dimensions, real and imaginary parts and class; `None` for any other
+/// kind of variable.
+type NumericParts<'a> = (
+    &'a Vec<usize>,
+    &'a Vec<f64>,
+    &'a Option<Vec<f64>>,
+    &'static str,
+);
+
+fn numeric(v: &MatVariable) -> Option<NumericParts<'_>> {
+    match &v.value {
+        MatData::Numeric {
+            dims,
+            real,
+            imag,
+            class,
+        } => Some((dims, real, imag, *class)),
+        _ => None,
     }
 }
