@@ -286,7 +286,8 @@ fn lab(args: LabArgs, command: &str) -> Result<()> {
     let report = if args.report {
         // Everything in memory first, the report included, then written all or nothing.
         let (runs, mut files) = quadsim::lab::prepare(&cfg)?;
-        files.extend(reports::lab(&cfg, &runs, command)?);
+        let report = reports::lab(&cfg, &runs, command, &files)?;
+        files.extend(report);
         LabReport {
             files: write_all(&cfg.out_dir, &files)?,
             runs,
@@ -353,17 +354,29 @@ mod reports {
     use quadsim::trajectory::Trajectory;
     use quadsim_publish::Published;
 
-    /// The lab's `report.pdf` and `report.html`.
-    pub fn lab(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<[Artifact; 2]> {
-        let p = quadsim_publish::lab::report(cfg, runs, command)
+    /// The lab's `report.pdf` and `report.html`, with the figures' PNGs of `rendered` where the
+    /// lab drew them.
+    pub fn lab(
+        cfg: &LabConfig,
+        runs: &[LabRun],
+        command: &str,
+        rendered: &[Artifact],
+    ) -> Result<[Artifact; 2]> {
+        let p = quadsim_publish::lab::report_with(cfg, runs, command, rendered)
             .and_then(|d| Ok(d.publish()?))
             .context("the lab's report")?;
         Ok(files("report", p))
     }
 
-    /// A run's `NAME_report.pdf` and `NAME_report.html`.
-    pub fn run(s: &Scenario, traj: &Trajectory, command: &str) -> Result<[Artifact; 2]> {
-        let p = quadsim_publish::scenario::report(s, traj, command)
+    /// A run's `NAME_report.pdf` and `NAME_report.html`, with the figures' PNGs of `rendered`
+    /// where the run drew them.
+    pub fn run(
+        s: &Scenario,
+        traj: &Trajectory,
+        command: &str,
+        rendered: &[Artifact],
+    ) -> Result<[Artifact; 2]> {
+        let p = quadsim_publish::scenario::report_with(s, traj, command, rendered)
             .and_then(|d| Ok(d.publish()?))
             .context("the run's report")?;
         Ok(files(&format!("{}_report", s.name), p))
@@ -399,11 +412,11 @@ mod reports {
 
     const OFF: &str = "this quadsim was built without reports (cargo feature `report` off)";
 
-    pub fn lab(_: &LabConfig, _: &[LabRun], _: &str) -> Result<[Artifact; 2]> {
+    pub fn lab(_: &LabConfig, _: &[LabRun], _: &str, _: &[Artifact]) -> Result<[Artifact; 2]> {
         bail!(OFF)
     }
 
-    pub fn run(_: &Scenario, _: &Trajectory, _: &str) -> Result<[Artifact; 2]> {
+    pub fn run(_: &Scenario, _: &Trajectory, _: &str, _: &[Artifact]) -> Result<[Artifact; 2]> {
         bail!(OFF)
     }
 }
@@ -415,7 +428,8 @@ fn run(file: PathBuf, out: Option<PathBuf>, report: bool, command: &str) -> Resu
         let context = || file.display().to_string();
         let traj = s.simulate().with_context(context)?;
         let mut files = quadsim::scenario::run::artifacts(&s, &traj).with_context(context)?;
-        files.extend(reports::run(&s, &traj, command)?);
+        let report = reports::run(&s, &traj, command, &files)?;
+        files.extend(report);
         quadsim::scenario::run::RunReport {
             files: write_all(&out, &files).with_context(context)?,
             traj,

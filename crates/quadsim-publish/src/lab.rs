@@ -9,6 +9,8 @@
 
 use quadsim::lab::{figures, LabConfig, LabRun};
 use quadsim::reference::FlightMode;
+use quadsim::report::figure::Figure;
+use quadsim::report::Artifact;
 use quadsim_ode::AbsTol;
 
 use crate::{Block, Document, Inline, PublishError, Table};
@@ -16,6 +18,17 @@ use crate::{Block, Document, Inline, PublishError, Table};
 /// The lab's report document, for the runs of `quadsim::lab::simulate_lab(cfg)` (or
 /// `run_lab`), with `command` as the line that reproduces it.
 pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Document, ReportError> {
+    report_with(cfg, runs, command, &[])
+}
+
+/// [`report`], taking each figure's PNG from `rendered` (the lab's files, as
+/// `quadsim::lab::prepare` renders them) where it is there, instead of drawing it again.
+pub fn report_with(
+    cfg: &LabConfig,
+    runs: &[LabRun],
+    command: &str,
+    rendered: &[Artifact],
+) -> Result<Document, ReportError> {
     let figs = figures(cfg, runs);
     let figure = |stem: &str| -> Result<Block, ReportError> {
         let (_, fig) = figs
@@ -24,9 +37,7 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
             .ok_or_else(|| ReportError::Missing(stem.to_string()))?;
         Ok(Block::Figure {
             name: format!("{stem}.png"),
-            png: fig
-                .to_png()
-                .map_err(|e| ReportError::Figure(e.to_string()))?,
+            png: png(stem, fig, rendered)?,
             caption: fig.title.clone(),
             alt: format!("{} (figure {stem}.png of the lab)", fig.title),
         })
@@ -61,12 +72,7 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
     ));
     d.blocks.push(Block::Table(Table {
         caption: format!("Vehicle parameters ({})", v.name),
-        header: vec![
-            "quantity".into(),
-            "symbol".into(),
-            "value".into(),
-            "unit".into(),
-        ],
+        header: row(["quantity", "symbol", "value", "unit"]),
         rows: vec![
             row(["mass", "$m$", &num(v.mass), "kg"]),
             row(["roll moment of inertia", "$I_(x x)$", &sci(v.ixx), "kg·m²"]),
@@ -104,14 +110,14 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
     ]);
     d.blocks.push(Block::Table(Table {
         caption: "Flight modes".into(),
-        header: vec![
-            "mode".into(),
-            "F / (m g)".into(),
-            "F [N]".into(),
-            "ω per motor [rad/s]".into(),
-            "[RPM]".into(),
-            "a [m/s²]".into(),
-        ],
+        header: row([
+            "mode",
+            "F / (m g)",
+            "F [N]",
+            "ω per motor [rad/s]",
+            "[RPM]",
+            "a [m/s²]",
+        ]),
         rows: modes,
         right: vec![1, 2, 3, 4, 5],
     }));
@@ -220,17 +226,17 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
     }
     d.blocks.push(Block::Table(Table {
         caption: "Exercise 1: state at t = 5 s against the exact solution".into(),
-        header: vec![
-            "mode".into(),
-            "method".into(),
-            "rows".into(),
-            "z [m]".into(),
-            "$v_z$ [m/s]".into(),
-            "exact z [m]".into(),
-            "z error [m]".into(),
-            "$v_z$ error [m/s]".into(),
-            "largest |z error| [m]".into(),
-        ],
+        header: row([
+            "mode",
+            "method",
+            "rows",
+            "z [m]",
+            "$v_z$ [m/s]",
+            "exact z [m]",
+            "z error [m]",
+            "$v_z$ error [m/s]",
+            "largest |z error| [m]",
+        ]),
         rows,
         right: vec![2, 3, 4, 5, 6, 7, 8],
     }));
@@ -306,17 +312,17 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
     }
     d.blocks.push(Block::Table(Table {
         caption: "Exercise 2: state at t = 5 s; errors against the closed form".into(),
-        header: vec![
-            "method".into(),
-            "rows".into(),
-            "y [m]".into(),
-            "z [m]".into(),
-            "$phi$ [°]".into(),
-            "$v_y$ [m/s]".into(),
-            "$v_z$ [m/s]".into(),
-            "y error [m]".into(),
-            "z error [m]".into(),
-        ],
+        header: row([
+            "method",
+            "rows",
+            "y [m]",
+            "z [m]",
+            "$phi$ [°]",
+            "$v_y$ [m/s]",
+            "$v_z$ [m/s]",
+            "y error [m]",
+            "z error [m]",
+        ]),
         rows,
         right: vec![1, 2, 3, 4, 5, 6, 7, 8],
     }));
@@ -377,16 +383,16 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
     }
     d.blocks.push(Block::Table(Table {
         caption: "Exercise 3: state at t = 15 s against the exact solution".into(),
-        header: vec![
-            "method".into(),
-            "rows".into(),
-            "z [m]".into(),
-            "$v_z$ [m/s]".into(),
-            "exact z [m]".into(),
-            "z error [m]".into(),
-            "$v_z$ error [m/s]".into(),
-            "largest |z error| [m]".into(),
-        ],
+        header: row([
+            "method",
+            "rows",
+            "z [m]",
+            "$v_z$ [m/s]",
+            "exact z [m]",
+            "z error [m]",
+            "$v_z$ error [m/s]",
+            "largest |z error| [m]",
+        ]),
         rows,
         right: vec![1, 2, 3, 4, 5, 6, 7],
     }));
@@ -426,13 +432,7 @@ pub fn report(cfg: &LabConfig, runs: &[LabRun], command: &str) -> Result<Documen
         }
         d.blocks.push(Block::Table(Table {
             caption: "Exercise 3, closed loop: final state".into(),
-            header: vec![
-                "method".into(),
-                "rows".into(),
-                "t [s]".into(),
-                "z [m]".into(),
-                "$v_z$ [m/s]".into(),
-            ],
+            header: row(["method", "rows", "t [s]", "z [m]", "$v_z$ [m/s]"]),
             rows,
             right: vec![1, 2, 3, 4],
         }));
@@ -490,6 +490,15 @@ fn largest_error(r: &LabRun, exact: impl Fn(f64) -> f64) -> f64 {
         .enumerate()
         .map(|(i, &t)| (r.traj.row(i)[0] - exact(t)).abs())
         .fold(0.0, f64::max)
+}
+
+/// The PNG of figure `stem`: the file `STEM.png` of `rendered` if it is there, else `fig` drawn.
+pub(crate) fn png(stem: &str, fig: &Figure, rendered: &[Artifact]) -> Result<Vec<u8>, ReportError> {
+    let name = format!("{stem}.png");
+    match rendered.iter().find(|a| a.name == name) {
+        Some(a) => Ok(a.bytes.clone()),
+        None => fig.to_png().map_err(|e| ReportError::Figure(e.to_string())),
+    }
 }
 
 fn last(r: &LabRun) -> Result<(f64, &[f64]), ReportError> {

@@ -8,12 +8,25 @@ use quadsim::sim::Method;
 use quadsim::trajectory::Trajectory;
 use quadsim_ode::AbsTol;
 
-use crate::lab::ReportError;
+use quadsim::report::Artifact;
+
+use crate::lab::{png, ReportError};
 use crate::{Block, Document, Inline, Table};
 
 /// The report document of scenario `s` flown as `traj`, with `command` as the line that
 /// reproduces it.
 pub fn report(s: &Scenario, traj: &Trajectory, command: &str) -> Result<Document, ReportError> {
+    report_with(s, traj, command, &[])
+}
+
+/// [`report`], taking each figure's PNG from `rendered` (the run's files, as
+/// `quadsim::scenario::run::artifacts` renders them) where it is there.
+pub fn report_with(
+    s: &Scenario,
+    traj: &Trajectory,
+    command: &str,
+    rendered: &[Artifact],
+) -> Result<Document, ReportError> {
     let v = &s.vehicle;
     let mut d = Document {
         title: format!("quadsim run: {}", s.name),
@@ -51,7 +64,7 @@ pub fn report(s: &Scenario, traj: &Trajectory, command: &str) -> Result<Document
     d.equation(equations);
     d.blocks.push(Block::Table(Table {
         caption: format!("Vehicle parameters ({}; {})", v.name, v.source),
-        header: vec!["quantity".into(), "value".into(), "unit".into()],
+        header: cells(["quantity", "value", "unit"]),
         rows: vec![
             cells(["mass m", &format!("{}", v.mass), "kg"]),
             cells([
@@ -88,9 +101,7 @@ pub fn report(s: &Scenario, traj: &Trajectory, command: &str) -> Result<Document
     for (stem, fig) in figures(s, traj) {
         d.blocks.push(Block::Figure {
             name: format!("{stem}.png"),
-            png: fig
-                .to_png()
-                .map_err(|e| ReportError::Figure(e.to_string()))?,
+            png: png(&stem, &fig, rendered)?,
             caption: fig.title.clone(),
             alt: fig.title.clone(),
         });
@@ -107,7 +118,7 @@ pub fn report(s: &Scenario, traj: &Trajectory, command: &str) -> Result<Document
         .collect();
     d.blocks.push(Block::Table(Table {
         caption: format!("State at t = {tf} s ({} rows)", traj.len()),
-        header: vec!["state".into(), "value".into(), "unit".into()],
+        header: cells(["state", "value", "unit"]),
         rows,
         right: vec![1],
     }));
