@@ -35,6 +35,11 @@
 //!   second of flight (100 steps of all envs in one call each) on one thread (and over all
 //!   cores with rayon, 512 envs per task), instructions set by `QS_WIDTH` as for `batch`;
 //!   reports env steps (actions) and RK4 steps per second;
+//! - `fidelity`: 512 of the batch case's hover flights in SIMD lanes, bare, with RotorPy's
+//!   aerodynamics, and with Dryden turbulence, a 500 Hz IMU, 100 Hz mocap and a complementary
+//!   filter or an error-state EKF on top (`sim::batch::simulate_3d_batch_with`), alternating,
+//!   one thread; `noise17` times the 17 normal draws per flight-tick of those extras alone;
+//!   `FIDELITY_ONLY=NAME` runs the bare case and NAME only (for profiles);
 //! - `ode_solvers`: lab1d, arenstorf and flight3d with `ode_solvers`' Dopri5 at the same
 //!   tolerances (three lines, `"tool":"ode_solvers"`);
 //! - `horizon`: the flight3d circle flown for 1 … 100 s with ode45 and with RK4 at 2 ms (one
@@ -543,14 +548,52 @@ fn fidelity(repeat: usize) -> Result<Report, String> {
     };
     let steps = (FIDELITY_M as f64) * (BATCH_TF / BATCH_DT).round();
     // Warm-up, then each variant once per repetition, in turn.
-    let names = ["bare", "aero", "wind_imu", "complementary", "ekf"];
+    // The floor of the noise alone: the 17 standard normal draws a flight makes per tick with
+    // Dryden turbulence and an IMU (5 for the turbulence filters, 6 white-noise and 6
+    // bias-walk draws for the IMU), from the same per-flight ChaCha8 streams.
+    let ticks = (BATCH_TF / BATCH_DT).round() as usize;
+    let draws = || -> f64 {
+        use quadsim::noise::{Noise, Stream};
+        let mut sum = 0.0;
+        for i in 0..FIDELITY_M as u64 {
+            let mut turb = Noise::new(i, Stream::Turbulence);
+            let mut acc = Noise::new(i, Stream::Accelerometer);
+            let mut gyr = Noise::new(i, Stream::Gyroscope);
+            for _ in 0..ticks {
+                for _ in 0..5 {
+                    sum += turb.normal();
+                }
+                for _ in 0..6 {
+                    sum += acc.normal() + gyr.normal();
+                }
+            }
+        }
+        sum
+    };
+    let names = [
+        "bare",
+        "aero",
+        "wind_imu",
+        "complementary",
+        "ekf",
+        "noise17",
+    ];
+    // FIDELITY_ONLY=NAME flies the bare case and that variant only (for profiles).
+    let only = std::env::var("FIDELITY_ONLY").ok();
     let mut times: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     for rep in 0..=repeat {
         for (k, name) in names.iter().enumerate() {
+            if only
+                .as_deref()
+                .is_some_and(|o| o != *name && *name != "bare")
+            {
+                continue;
+            }
             let start = Instant::now();
             let z = match *name {
                 "bare" => run(&bare, None)?,
                 "aero" => run(&aero, None)?,
+                "noise17" => draws(),
                 _ => run(&aero, variants[k - 2].1.as_ref())?,
             };
             std::hint::black_box(z);
@@ -559,7 +602,10 @@ fn fidelity(repeat: usize) -> Result<Report, String> {
             }
         }
     }
-    let medians: Vec<f64> = times.iter_mut().map(|t| median(t)).collect();
+    let medians: Vec<f64> = times
+        .iter_mut()
+        .map(|t| if t.is_empty() { f64::NAN } else { median(t) })
+        .collect();
     let mut extra = format!(",\"flights\":{FIDELITY_M},\"threads\":1");
     for (k, name) in names.iter().enumerate() {
         extra.push_str(&format!(
