@@ -22,7 +22,7 @@ use crate::lanes::{flat, flat_mut, Lanes, Real};
 use crate::model::quad3d::{deriv, normalize, Plant, CONTACT, QUAT};
 use crate::model::{Dynamics, Ground, Quad3d};
 use crate::reference::Reference;
-use crate::sensors::{Measurement, Truth};
+use crate::sensors::Truth;
 use crate::trajectory::Trajectory;
 
 /// A closed-loop 3D flight under the geometric controller: what the batch flies.
@@ -579,30 +579,19 @@ impl<const N: usize, const D: usize> LaneAvionics<N, D> {
                     accel: [dx[v0].0[lane], dx[v0 + 1].0[lane], dx[v0 + 2].0[lane]],
                     g: g.extras[lane].g,
                 };
-                let e = &mut g.extras[lane];
-                for pass in [true, false] {
-                    for (i, sensor) in e.sensors.iter_mut().enumerate() {
-                        if !tick.is_multiple_of(self.every[i]) || (sensor.name() == "imu") != pass {
-                            continue;
-                        }
-                        let Some(m) = sensor.measure(&truth) else {
-                            continue;
-                        };
-                        self.buf.clear();
-                        m.values(&mut self.buf);
-                        (g.sink)(lane, sensor.name(), t, &self.buf);
-                        if let Some(est) = e.estimator.as_mut() {
-                            match m {
-                                Measurement::Imu { accel, gyro } => {
-                                    let dt = self.last_imu[lane].map_or(0.0, |t0| t - t0);
-                                    self.last_imu[lane] = Some(t);
-                                    est.predict(t, dt, accel, gyro);
-                                }
-                                m => est.correct(t, &m),
-                            }
-                        }
-                    }
-                }
+                let (buf, sink) = (&mut self.buf, &mut g.sink);
+                super::extras::measure_due(
+                    &mut g.extras[lane],
+                    &self.every,
+                    tick,
+                    &truth,
+                    &mut self.last_imu[lane],
+                    |_, name, m| {
+                        buf.clear();
+                        m.values(buf);
+                        sink(lane, name, t, buf);
+                    },
+                );
             }
         }
         if g.extras[0].estimator.is_some() {

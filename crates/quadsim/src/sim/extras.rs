@@ -120,3 +120,41 @@ pub const ESTIMATE_COLUMNS: [Column; 13] = [
 
 /// The normalised estimation error squared, for an estimator with a covariance.
 pub const NEES_COLUMN: Column = Column::new("nees", "NEES", "1");
+
+/// Step 2 and 3 of a tick, shared by [`fly_with`](super::fly_with) and the SIMD batch: the
+/// sensors of `extras` due at tick `tick` (the i-th every `every[i]` ticks) measure `truth`,
+/// the IMU's samples first, then the others in the order given; each delivered measurement
+/// goes to `record(i, name, &measurement)` and to the estimator (an IMU sample propagates it over
+/// the time since the previous one, `last_imu`; any other corrects it).
+pub(crate) fn measure_due(
+    extras: &mut Extras,
+    every: &[u64],
+    tick: u64,
+    truth: &crate::sensors::Truth<'_>,
+    last_imu: &mut Option<f64>,
+    mut record: impl FnMut(usize, &'static str, &crate::sensors::Measurement),
+) {
+    use crate::sensors::Measurement;
+    let t = truth.t;
+    for pass in [true, false] {
+        for (i, sensor) in extras.sensors.iter_mut().enumerate() {
+            if !tick.is_multiple_of(every[i]) || (sensor.name() == "imu") != pass {
+                continue;
+            }
+            let Some(m) = sensor.measure(truth) else {
+                continue;
+            };
+            record(i, sensor.name(), &m);
+            if let Some(e) = extras.estimator.as_mut() {
+                match m {
+                    Measurement::Imu { accel, gyro } => {
+                        let dt = last_imu.map_or(0.0, |t0| t - t0);
+                        *last_imu = Some(t);
+                        e.predict(t, dt, accel, gyro);
+                    }
+                    m => e.correct(t, &m),
+                }
+            }
+        }
+    }
+}

@@ -29,7 +29,7 @@ use quadsim_ode::{FixedMethod, FixedStepper, Ode45Options, OdeError, Stepper};
 use crate::control::{Controller, Observation, Timing};
 use crate::model::{quad3d, Column, Dynamics, Ground};
 use crate::reference::{MissionError, Reference};
-use crate::sensors::{Measurement, Truth};
+use crate::sensors::Truth;
 use crate::trajectory::{Stream, Trajectory};
 use integrate::{integrate, join};
 
@@ -608,30 +608,19 @@ where
             accel: [dx[v], dx[v + 1], dx[v + 2]],
             g: extras.g,
         };
-        // The IMU first, then the others, each in the order given.
-        for pass in [true, false] {
-            for (i, sensor) in extras.sensors.iter_mut().enumerate() {
-                if !tick.is_multiple_of(a.every[i]) || (sensor.name() == "imu") != pass {
-                    continue;
-                }
-                let Some(m) = sensor.measure(&truth) else {
-                    continue;
-                };
-                let st = &mut traj.streams[a.stream[i]];
+        let streams = &mut traj.streams;
+        extras::measure_due(
+            extras,
+            &a.every,
+            tick,
+            &truth,
+            &mut a.last_imu,
+            |i, _, m| {
+                let st = &mut streams[a.stream[i]];
                 st.t.push(t);
                 m.values(&mut st.values);
-                if let Some(e) = extras.estimator.as_mut() {
-                    match m {
-                        Measurement::Imu { accel, gyro } => {
-                            let dt = a.last_imu.map_or(0.0, |t0| t - t0);
-                            a.last_imu = Some(t);
-                            e.predict(t, dt, accel, gyro);
-                        }
-                        m => e.correct(t, &m),
-                    }
-                }
-            }
-        }
+            },
+        );
     }
     a.tick += 1;
     if let Some(e) = extras.estimator.as_ref() {
