@@ -19,6 +19,23 @@ pub enum Style {
     Line,
     /// Hollow circle markers at the data points, joined by a thin line.
     Markers,
+    /// A dashed line (a desired path beside the flown one).
+    Dashed,
+    /// Filled markers at the data points, not joined (waypoints, a start and an end).
+    Points(Marker),
+}
+
+/// The shape of [`Style::Points`]' markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marker {
+    /// A disc.
+    Circle,
+    /// A square.
+    Square,
+    /// An upward triangle.
+    Triangle,
+    /// A diagonal cross.
+    Cross,
 }
 
 /// One curve.
@@ -64,6 +81,14 @@ pub struct Panel {
     /// subplot whose curves are at rounding level sets one, so that 1e-15 is drawn flat on a
     /// readable axis rather than stretched over the whole height.
     pub y_range: Option<(f64, f64)>,
+    /// Equal scale on both axes (a metre is as long across as up): the axis whose data span
+    /// is the narrower for the plot's shape is widened about its centre, so a circle is drawn
+    /// as a circle. Default off.
+    pub equal_aspect: bool,
+    /// The least span of the y axis, in its unit (0, the default: none). A curve that varies
+    /// by less is drawn on an axis this wide about its middle, so that a millimetre's wobble
+    /// is not stretched over the whole height (state the true range in the title).
+    pub min_y_span: f64,
 }
 
 impl Default for Panel {
@@ -76,11 +101,15 @@ impl Default for Panel {
             vlines: Vec::new(),
             weight: 1.0,
             y_range: None,
+            equal_aspect: false,
+            min_y_span: 0.0,
         }
     }
 }
 
-/// A curve in space, drawn in a perspective 3D view with z up.
+/// A flown path in space, drawn in a perspective 3D view with z up, x and y at one scale, the
+/// start and end marked, beside the desired path and the waypoints when there are any, with
+/// its legend beside the view.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path3d {
     /// View title.
@@ -89,6 +118,15 @@ pub struct Path3d {
     pub points: Vec<[f64; 3]>,
     /// Legend text.
     pub label: String,
+    /// The desired path [m] (empty: none), drawn dashed.
+    pub desired: Vec<[f64; 3]>,
+    /// Waypoints [m] (empty: none), drawn as markers.
+    pub waypoints: Vec<[f64; 3]>,
+    /// The least span of the vertical axis [m] (as [`Panel::min_y_span`]).
+    pub min_z_span: f64,
+    /// Share of the figure's height, relative to the subplots' weights (as
+    /// [`Panel::weight`]).
+    pub weight: f64,
 }
 
 /// A figure: a title over subplots stacked vertically, and an optional note at the bottom.

@@ -1,7 +1,7 @@
 //! Figure layouts built from a [`Trajectory`]: the scenario runs' figures per model, and a
 //! generic layout for any model (one panel per unit).
 
-use super::figure::{Figure, Panel, Path3d, Series, Style};
+use super::figure::{Figure, Marker, Panel, Path3d, Series, Style};
 use crate::model::quad3d::{self, Quad3d};
 use crate::model::{Column, ModelKind};
 use crate::trajectory::Trajectory;
@@ -57,6 +57,16 @@ fn figure(s: Titles<'_>, traj: &Trajectory, what: &str, panels: Vec<Panel>) -> F
 /// per model `NAME_inputs` (1D and 2D), `NAME_path` (2D and 3D), `NAME_attitude`,
 /// `NAME_rates` and `NAME_motors` (3D).
 pub fn scenario(s: Titles<'_>, kind: ModelKind, traj: &Trajectory) -> Vec<(String, Figure)> {
+    scenario_with(s, kind, traj, &Desired::default())
+}
+
+/// [`scenario`]'s figures with the desired path drawn in the path figures.
+pub fn scenario_with(
+    s: Titles<'_>,
+    kind: ModelKind,
+    traj: &Trajectory,
+    desired: &Desired,
+) -> Vec<(String, Figure)> {
     let name = s.name;
     let mut out = Vec::new();
     let unit_of = |c: &Column| format!("[{}]", c.unit);
@@ -149,11 +159,11 @@ pub fn scenario(s: Titles<'_>, kind: ModelKind, traj: &Trajectory) -> Vec<(Strin
                 path_figure(
                     s,
                     traj,
-                    0,
-                    1,
-                    "Lateral position y [m]",
-                    "Height z [m]",
+                    (0, 1),
+                    ("Lateral position y [m]", "Height z [m]"),
                     None,
+                    [1, 2, 2],
+                    desired,
                 ),
             ));
             inputs(&mut out);
@@ -271,11 +281,11 @@ pub fn scenario(s: Titles<'_>, kind: ModelKind, traj: &Trajectory) -> Vec<(Strin
                 path_figure(
                     s,
                     traj,
-                    0,
-                    1,
-                    "Position x [m]",
-                    "Position y [m]",
+                    (0, 1),
+                    ("Position x [m]", "Position y [m]"),
                     Some((2, "Height z [m]")),
+                    [0, 1, 2],
+                    desired,
                 ),
             ));
         }
@@ -283,54 +293,173 @@ pub fn scenario(s: Titles<'_>, kind: ModelKind, traj: &Trajectory) -> Vec<(Strin
     out
 }
 
-/// The path: a top view (i against j) and, for 3D, a side view (height against i).
+/// What a flight was asked to fly, drawn beside its flown path in the path figures.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Desired {
+    /// The desired path [m, world x, y, z]: the reference curve, or the start and the
+    /// waypoints in turn (empty: none).
+    pub path: Vec<[f64; 3]>,
+    /// The waypoints [m, world] (empty: none).
+    pub waypoints: Vec<[f64; 3]>,
+}
+
+impl Desired {
+    /// The desired path of `reference` flown from `start` [m, world]: the waypoints joined in
+    /// turn from the start, or the circle or figure-eight sampled along one lap (or its whole
+    /// duration, if shorter); nothing for an open-loop flight.
+    pub fn of(reference: &crate::reference::Reference, start: [f64; 3]) -> Desired {
+        use crate::reference::Reference;
+        match reference {
+            Reference::Waypoints(w) => {
+                let waypoints: Vec<[f64; 3]> = w.iter().map(|w| w.pos).collect();
+                let mut path = vec![start];
+                path.extend(&waypoints);
+                Desired { path, waypoints }
+            }
+            Reference::Open { .. } => Desired::default(),
+            r => {
+                // One lap is the whole curve (more would draw it over itself).
+                let lap = match r {
+                    Reference::Circle { period, .. } | Reference::FigureEight { period, .. } => {
+                        *period
+                    }
+                    _ => f64::INFINITY,
+                };
+                let (n, tf) = (720, r.duration().min(lap));
+                Desired {
+                    path: (0..=n)
+                        .map(|k| r.at(tf * k as f64 / n as f64).pos)
+                        .collect(),
+                    waypoints: Vec::new(),
+                }
+            }
+        }
+    }
+}
+
+/// The least span of a path figure's vertical axis [m]: half a metre, or a quarter of the
+/// horizontal extent if that is more, so that a hover's millimetre wobble is drawn as one.
+fn min_vertical_span(horizontal: f64) -> f64 {
+    0.5f64.max(0.25 * horizontal)
+}
+
+/// The finite range of `v`: (lo, hi), or `None`.
+fn extent(v: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    v.filter(|v| v.is_finite()).fold(None, |r, v| match r {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
+}
+
+/// The path figure: a top view of column `i` against column `j` at one scale (the y–z plane
+/// for 2D) and, for 3D (`side`: column k), a side view (height against column `i`) whose
+/// height axis spans at least [`min_vertical_span`] with the true range in its title, and a
+/// 3D view; each with the desired path, the waypoints, the start and the end. `world` maps
+/// columns i, j (and k) to world axes (x 0, y 1, z 2) for `desired`.
+#[allow(clippy::too_many_arguments)]
 fn path_figure(
     s: Titles<'_>,
     traj: &Trajectory,
-    i: usize,
-    j: usize,
-    xl: &str,
-    yl: &str,
+    (i, j): (usize, usize),
+    (xl, yl): (&str, &str),
     side: Option<(usize, &str)>,
+    world: [usize; 3],
+    desired: &Desired,
 ) -> Figure {
-    let path = |a: usize, b: usize, title: &str, xl: &str, yl: &str| Panel {
-        title: title.into(),
+    let col = |a: usize| traj.column(a);
+    let first_last = |a: usize| {
+        let c = col(a);
+        (
+            c.first().copied().unwrap_or(f64::NAN),
+            c.last().copied().unwrap_or(f64::NAN),
+        )
+    };
+    // The flown path, the desired path, the waypoints, the start and the end, of columns a
+    // (abscissa) and b (ordinate); wa, wb their world axes.
+    let series = |(a, wa): (usize, usize), (b, wb): (usize, usize)| {
+        let mut v = vec![Series {
+            label: "flown path".into(),
+            x: col(a),
+            y: col(b),
+            style: Style::Line,
+        }];
+        if !desired.path.is_empty() {
+            v.push(Series {
+                label: "desired path".into(),
+                x: desired.path.iter().map(|p| p[wa]).collect(),
+                y: desired.path.iter().map(|p| p[wb]).collect(),
+                style: Style::Dashed,
+            });
+        }
+        if !desired.waypoints.is_empty() {
+            v.push(Series {
+                label: "waypoints".into(),
+                x: desired.waypoints.iter().map(|p| p[wa]).collect(),
+                y: desired.waypoints.iter().map(|p| p[wb]).collect(),
+                style: Style::Points(Marker::Triangle),
+            });
+        }
+        let ((a0, a1), (b0, b1)) = (first_last(a), first_last(b));
+        v.push(Series {
+            label: "start".into(),
+            x: vec![a0],
+            y: vec![b0],
+            style: Style::Points(Marker::Circle),
+        });
+        v.push(Series {
+            label: "end".into(),
+            x: vec![a1],
+            y: vec![b1],
+            style: Style::Points(Marker::Square),
+        });
+        v
+    };
+    let mut panels = vec![Panel {
+        title: if side.is_some() {
+            "Top view (x and y at one scale)".into()
+        } else {
+            "Path in the y–z plane (y and z at one scale)".into()
+        },
         x_label: xl.into(),
         y_label: yl.into(),
-        series: vec![Series {
-            label: "path".into(),
-            x: traj.column(a),
-            y: traj.column(b),
-            style: Style::Line,
-        }],
-        vlines: Vec::new(),
+        series: series((i, world[0]), (j, world[1])),
+        equal_aspect: true,
+        weight: 1.5,
         ..Panel::default()
-    };
-    let mut panels = vec![path(
-        i,
-        j,
-        if side.is_some() {
-            "Top view"
-        } else {
-            "Path in the y–z plane"
-        },
-        xl,
-        yl,
-    )];
+    }];
     let mut path3d = None;
     if let Some((k, zl)) = side {
-        panels.push(path(i, k, "Side view", xl, zl));
+        let horizontal = [i, j]
+            .iter()
+            .filter_map(|&a| extent(col(a).into_iter()).map(|(lo, hi)| hi - lo))
+            .fold(0.0, f64::max);
+        let min_span = min_vertical_span(horizontal);
+        let title = match extent(col(k).into_iter()) {
+            Some((lo, hi)) => format!("Side view (height z from {lo:.3} to {hi:.3} m)"),
+            None => "Side view".into(),
+        };
+        panels.push(Panel {
+            title,
+            x_label: xl.into(),
+            y_label: zl.into(),
+            series: series((i, world[0]), (k, world[2])),
+            min_y_span: min_span,
+            weight: 0.9,
+            ..Panel::default()
+        });
         let n = traj.dim();
         path3d = Some(Path3d {
-            title: "3D view, z up [m]".into(),
+            title: "3D view, z up".into(),
             points: traj.x.chunks(n).map(|x| [x[i], x[j], x[k]]).collect(),
-            label: "path".into(),
+            label: "flown path".into(),
+            desired: desired.path.clone(),
+            waypoints: desired.waypoints.clone(),
+            min_z_span: min_span,
+            weight: 1.6,
         });
     }
     let mut f = figure(s, traj, "flight path", panels);
-    if path3d.is_some() {
-        f.height += 560;
-    }
+    f.height = if path3d.is_some() { 2200 } else { 160 + 640 };
     f.path3d = path3d;
     f
 }
@@ -391,4 +520,116 @@ pub fn generic(s: Titles<'_>, traj: &Trajectory) -> Vec<(String, Figure)> {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::{Reference, Waypoint};
+
+    #[test]
+    fn the_desired_path_of_each_mission() {
+        // Waypoints: from the start through each in turn, and each marked.
+        let w = |pos: [f64; 3]| Waypoint {
+            pos,
+            yaw: 0.0,
+            hold: 2.0,
+        };
+        let r = Reference::Waypoints(vec![w([0.0, 0.0, 1.0]), w([1.0, 0.0, 1.0])]);
+        let d = Desired::of(&r, [0.0, 0.0, 0.0]);
+        assert_eq!(d.path, vec![[0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]);
+        assert_eq!(d.waypoints, vec![[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]);
+        // A circle of radius 2 about (1, 1, 3) flown 2.5 times: every point 2 m from the
+        // centre at height 3, one lap (closed, and not drawn over itself), no waypoints.
+        let c = Reference::Circle {
+            center: [1.0, 1.0, 3.0],
+            radius: 2.0,
+            period: 4.0,
+            duration: 10.0,
+        };
+        let d = Desired::of(&c, [0.0; 3]);
+        assert!(d.waypoints.is_empty() && d.path.len() > 100);
+        for p in &d.path {
+            let r = ((p[0] - 1.0).powi(2) + (p[1] - 1.0).powi(2)).sqrt();
+            assert!((r - 2.0).abs() < 1e-12 && p[2] == 3.0, "{p:?}");
+        }
+        let (a, b) = (d.path[0], d.path[d.path.len() - 1]);
+        assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+        let near_start = d.path.iter().filter(|p| (p[0] - a[0]).abs() < 1e-9).count();
+        assert_eq!(near_start, 2, "one lap: the start and the closing point");
+        // Open loop: nothing.
+        let o = Reference::Open {
+            durations: vec![1.0],
+        };
+        assert_eq!(Desired::of(&o, [0.0; 3]), Desired::default());
+    }
+
+    #[test]
+    fn path_figures_draw_the_desired_path_beside_the_flown_one() {
+        // A hover trajectory of the 3D model: x, y, z wobbling by a millimetre about (0, 0, 1).
+        use crate::model::Dynamics;
+        let v = crate::model::Vehicle::crazyflie();
+        let m = Quad3d::new(&v, crate::model::G, crate::model::Layout::X, true);
+        let n = m.dim();
+        let t: Vec<f64> = (0..=100)
+            .map(|k| std::f64::consts::TAU * 0.01 * f64::from(k))
+            .collect();
+        let mut x = Vec::new();
+        for &t in &t {
+            let mut s = m.rest_state([1e-3 * t.sin(), 0.0, 1.0 + 1e-3 * t.cos()], 0.0);
+            s.truncate(n);
+            x.extend(s);
+        }
+        let traj = Trajectory {
+            method: "RK4".into(),
+            method_key: "rk4",
+            t,
+            x,
+            columns: m.states().to_vec(),
+            u: Vec::new(),
+            input_columns: Vec::new(),
+            function_evaluations: 0,
+            streams: Vec::new(),
+        };
+        let r = Reference::Waypoints(vec![Waypoint {
+            pos: [0.0, 0.0, 1.0],
+            yaw: 0.0,
+            hold: 1.0,
+        }]);
+        let d = Desired::of(&r, [0.0, 0.0, 1.0]);
+        let titles = Titles {
+            name: "hover",
+            vehicle: "crazyflie",
+        };
+        let figs = scenario_with(titles, ModelKind::Quad3d, &traj, &d);
+        let (_, f) = figs.iter().find(|(n, _)| n == "hover_path").unwrap();
+        let top = &f.panels[0];
+        assert!(top.equal_aspect);
+        let labels: Vec<&str> = top.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            ["flown path", "desired path", "waypoints", "start", "end"]
+        );
+        let side = &f.panels[1];
+        // The side view's height axis spans at least half a metre, and its title gives the
+        // true range (0.999 to 1.001 m).
+        assert!(side.min_y_span >= 0.5);
+        assert!(side.title.contains("0.999 to 1.001 m"), "{}", side.title);
+        let p3 = f.path3d.as_ref().unwrap();
+        assert_eq!(p3.desired, d.path);
+        assert_eq!(p3.waypoints, d.waypoints);
+        // Drawn: the SVG names every entry, its tick labels carry no axis-name prefix.
+        let svg = f.to_svg().unwrap();
+        for l in [
+            "desired path",
+            "waypoints",
+            "start",
+            "end",
+            "x [m]",
+            "z [m]",
+        ] {
+            assert!(svg.contains(l), "{l}");
+        }
+        assert!(!svg.contains(">z 1.0") && !svg.contains(">x 0"));
+    }
 }

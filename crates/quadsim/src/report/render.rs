@@ -11,7 +11,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use resvg::{tiny_skia, usvg};
 
-use super::figure::{Figure, FigureError, Panel, Path3d, Style};
+use super::figure::{Figure, FigureError, Marker, Panel, Path3d, Style};
 
 /// Font family name under which the embedded DejaVu Sans is registered.
 const FONT: &str = "sans-serif";
@@ -23,12 +23,14 @@ const S: u32 = 4;
 /// [`S`] as a float.
 const SF: f64 = S as f64;
 
-/// Colours of successive series (colour-blind-safe palette: blue, vermilion, green, purple).
-const PALETTE: [RGBColor; 4] = [
+/// Colours of successive series (Okabe and Ito's colour-blind-safe palette: blue, vermilion,
+/// green, reddish purple, then black).
+const PALETTE: [RGBColor; 5] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
     RGBColor(204, 121, 167),
+    RGBColor(0, 0, 0),
 ];
 
 fn register_fonts() {
@@ -149,9 +151,11 @@ impl Figure {
             }
             None => body,
         };
-        // Heights by weight; the 3D view, if any, weighs as much as a default subplot.
+        // Heights by weight; the 3D view, if any, by its own.
         let mut weights: Vec<f64> = self.panels.iter().map(|p| p.weight).collect();
-        if self.path3d.is_some() || weights.is_empty() {
+        if let Some(p) = &self.path3d {
+            weights.push(p.weight);
+        } else if weights.is_empty() {
             weights.push(1.0);
         }
         let (_, height) = body.dim_in_pixel();
@@ -171,10 +175,20 @@ impl Figure {
         area: &DrawingArea<DB, Shift>,
     ) -> Result<(), FigureError> {
         let e = |err| self.draw_err(err);
-        let axis = |k: usize| range(p.points.iter().map(|q| q[k]), 0.05);
-        let (x, y, z) = (axis(0), axis(1), axis(2));
+        // The view on the left, its legend in a column beside it.
+        let (w, h) = area.dim_in_pixel();
+        let legend_w = (240 * S).min(w / 3);
+        let (view, side) = area.split_horizontally(w - legend_w);
+        let all = || p.points.iter().chain(&p.desired).chain(&p.waypoints);
+        let axis = |k: usize| range(all().map(|q| q[k]), 0.05);
+        // x and y at one scale: both span the larger of their spans.
+        let (x, y) = (axis(0), axis(1));
+        let span = (x.1 - x.0).max(y.1 - y.0);
+        let (x, y) = (at_least(x.0, x.1, span), at_least(y.0, y.1, span));
+        let z = axis(2);
+        let z = at_least(z.0, z.1, p.min_z_span);
         // plotters' 3D charts have y up; ours has z up, so y and z swap places.
-        let mut chart = ChartBuilder::on(area)
+        let mut chart = ChartBuilder::on(&view)
             .caption(&p.title, (FONT, 19.0 * SF))
             .margin(20 * S)
             .build_cartesian_3d(x.0..x.1, z.0..z.1, y.0..y.1)
@@ -185,9 +199,9 @@ impl Figure {
             m.scale = 0.85;
             m.into_matrix()
         });
-        let xf = |v: &f64| format!("x {}", tick_label(*v, x.1 - x.0));
-        let yf = |v: &f64| format!("z {}", tick_label(*v, z.1 - z.0));
-        let zf = |v: &f64| format!("y {}", tick_label(*v, y.1 - y.0));
+        let xf = |v: &f64| tick_label(*v, x.1 - x.0);
+        let yf = |v: &f64| tick_label(*v, z.1 - z.0);
+        let zf = |v: &f64| tick_label(*v, y.1 - y.0);
         chart
             .configure_axes()
             .label_style((FONT, 13.0 * SF))
@@ -200,30 +214,135 @@ impl Figure {
             .max_light_lines(4)
             .draw()
             .map_err(e)?;
-        let color = PALETTE[0];
+        // The axes' names beyond their tick labels (x along the front edge, y along the right
+        // one, z above the vertical edge), in the axes' own coordinates.
+        let name_font = (FONT, 15.0 * SF).into_font().color(&BLACK.mix(0.8));
+        let (xs, ys, zs) = (x.1 - x.0, y.1 - y.0, z.1 - z.0);
+        let names = [
+            ("x [m]", (x.0 + 0.5 * xs, z.0, y.1 + 0.32 * ys)),
+            ("y [m]", (x.1 + 0.3 * xs, z.0, y.0 + 0.5 * ys)),
+            ("z [m]", (x.0, z.1 + 0.08 * zs, y.1)),
+        ];
+        for (name, at) in names {
+            chart
+                .draw_series(std::iter::once(Text::new(name, at, name_font.clone())))
+                .map_err(e)?;
+        }
+        let swap = |q: &[f64; 3]| (q[0], q[2], q[1]);
+        // The colours of the entries in order, as a panel's series get theirs: flown path,
+        // desired path and waypoints where there are any, start, end.
+        let mut kinds: Vec<u8> = vec![0];
+        if !p.desired.is_empty() {
+            kinds.push(1);
+        }
+        if !p.waypoints.is_empty() {
+            kinds.push(2);
+        }
+        kinds.extend([3, 4]);
+        let color_of = |kind: u8| {
+            let k = kinds.iter().position(|&c| c == kind).unwrap_or(0);
+            PALETTE[k % PALETTE.len()]
+        };
+        let flown = color_of(0);
         chart
             .draw_series(LineSeries::new(
-                p.points.iter().map(|q| (q[0], q[2], q[1])),
-                color.stroke_width(2 * S),
+                p.points.iter().map(swap),
+                flown.stroke_width(2 * S),
             ))
-            .map_err(e)?
-            .label(&p.label)
-            .legend(move |(x, y)| {
-                PathElement::new(
-                    vec![(x, y), (x + 24 * S as i32, y)],
-                    color.stroke_width(2 * S),
-                )
-            });
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .margin(LEGEND_MARGIN as u32)
-            .legend_area_size(LEGEND_ICON as u32)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK.mix(0.4).stroke_width(S))
-            .label_font((FONT, LEGEND_FONT))
-            .draw()
             .map_err(e)?;
+        let desired = color_of(1);
+        if !p.desired.is_empty() {
+            draw_dashed(
+                chart.plotting_area(),
+                p.desired.iter().map(swap),
+                desired.stroke_width(2 * S),
+            )
+            .map_err(e)?;
+        }
+        let waypoint = color_of(2);
+        chart
+            .draw_series(
+                p.waypoints
+                    .iter()
+                    .map(|q| TriangleMarker::new(swap(q), MARKER_R + S as i32, waypoint.filled())),
+            )
+            .map_err(e)?;
+        let (start, end) = (color_of(3), color_of(4));
+        let r = MARKER_R;
+        if let (Some(a), Some(b)) = (p.points.first(), p.points.last()) {
+            chart
+                .draw_series(std::iter::once(Circle::new(swap(a), r, start.filled())))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at(swap(b)) + Rectangle::new([(-r, -r), (r, r)], end.filled()),
+                ))
+                .map_err(e)?;
+        }
+        // The legend, by hand, in its column: an icon and a label per entry, centred.
+        let entries: Vec<(&str, u8)> = kinds
+            .iter()
+            .map(|&k| {
+                let label = match k {
+                    0 => p.label.as_str(),
+                    1 => "desired path",
+                    2 => "waypoints",
+                    3 => "start",
+                    _ => "end",
+                };
+                (label, k)
+            })
+            .collect();
+        let row = (LEGEND_FONT * 1.6) as i32;
+        let top = (h as i32 - row * entries.len() as i32) / 2;
+        let text = (FONT, LEGEND_FONT).into_font().color(&BLACK).pos(
+            plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Left,
+                plotters::style::text_anchor::VPos::Center,
+            ),
+        );
+        let x0 = 4 * S as i32;
+        let icon = 30 * S as i32;
+        for (k, (label, kind)) in entries.iter().enumerate() {
+            let yk = top + row * k as i32 + row / 2;
+            let c = x0 + icon / 2;
+            match kind {
+                0 => side.draw(&PathElement::new(
+                    vec![(x0, yk), (x0 + icon, yk)],
+                    flown.stroke_width(2 * S),
+                )),
+                1 => {
+                    let d = 12 * S as i32;
+                    side.draw(&PathElement::new(
+                        vec![(x0, yk), (x0 + d, yk)],
+                        desired.stroke_width(2 * S),
+                    ))
+                    .and_then(|_| {
+                        side.draw(&PathElement::new(
+                            vec![(x0 + icon - d, yk), (x0 + icon, yk)],
+                            desired.stroke_width(2 * S),
+                        ))
+                    })
+                }
+                2 => side.draw(&TriangleMarker::new(
+                    (c, yk),
+                    r + S as i32,
+                    waypoint.filled(),
+                )),
+                3 => side.draw(&Circle::new((c, yk), r, start.filled())),
+                _ => side.draw(&Rectangle::new(
+                    [(c - r, yk - r), (c + r, yk + r)],
+                    end.filled(),
+                )),
+            }
+            .map_err(e)?;
+            side.draw(&Text::new(
+                label.to_string(),
+                (x0 + icon + 8 * S as i32, yk),
+                text.clone(),
+            ))
+            .map_err(e)?;
+        }
         Ok(())
     }
 
@@ -233,11 +352,13 @@ impl Figure {
         area: &DrawingArea<DB, Shift>,
     ) -> Result<(), FigureError> {
         let e = |err| self.draw_err(err);
-        let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()), 0.0);
+        let x_pad = if panel.equal_aspect { 0.05 } else { 0.0 };
+        let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()), x_pad);
         let (y0, y1) = match panel.y_range {
             Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo < hi => (lo, hi),
             _ => range(panel.series.iter().flat_map(|s| s.y.iter().copied()), 0.08),
         };
+        let (y0, y1) = at_least(y0, y1, panel.min_y_span);
         // The caption and margins first, so that the plotting area's size is known before the
         // chart is built: the legend's place, and the y range's room for it, depend on it.
         let inner = titled(
@@ -251,11 +372,22 @@ impl Figure {
             iw.saturating_sub(Y_LABEL_AREA).max(1),
             ih.saturating_sub(X_LABEL_AREA).max(1),
         );
+        let ((x0, x1), (y0, y1)) = if panel.equal_aspect {
+            equal_scale((x0, x1), (y0, y1), plot_px)
+        } else {
+            ((x0, x1), (y0, y1))
+        };
         let has_legend = panel.series.iter().any(|s| !s.label.is_empty());
         let (corner, y1) = if has_legend {
             legend_place(panel, plot_px, (x0, x1), (y0, y1))
         } else {
             ((0, 0), y1)
+        };
+        // Room made for the legend keeps the scale equal (x widens with y).
+        let ((x0, x1), (y0, y1)) = if panel.equal_aspect {
+            equal_scale((x0, x1), (y0, y1), plot_px)
+        } else {
+            ((x0, x1), (y0, y1))
         };
         let mut chart = ChartBuilder::on(&inner)
             .x_label_area_size(X_LABEL_AREA)
@@ -331,6 +463,57 @@ impl Figure {
                             )
                         });
                 }
+                Style::Dashed => {
+                    let style = color.stroke_width(2 * S);
+                    let (d, gap) = (8 * S as i32, 5 * S as i32);
+                    draw_dashed(chart.plotting_area(), pts.into_iter(), style).map_err(e)?;
+                    chart
+                        .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                        .map_err(e)?
+                        .label(&s.label)
+                        .legend(move |(x, y)| {
+                            EmptyElement::at((x, y))
+                                + PathElement::new(vec![(0, 0), (d, 0)], style)
+                                + PathElement::new(vec![(d + gap, 0), (2 * d + gap, 0)], style)
+                        });
+                }
+                Style::Points(m) => {
+                    let r = MARKER_R;
+                    let fill = color.filled();
+                    let cross = color.stroke_width(S * 3 / 2);
+                    let c = 12 * S as i32;
+                    match m {
+                        Marker::Circle => chart
+                            .draw_series(pts.iter().map(|&p| Circle::new(p, r, fill)))
+                            .map_err(e)?
+                            .label(&s.label)
+                            .legend(move |(x, y)| Circle::new((x + c, y), r, fill)),
+                        Marker::Square => chart
+                            .draw_series(pts.iter().map(|&p| {
+                                EmptyElement::at(p) + Rectangle::new([(-r, -r), (r, r)], fill)
+                            }))
+                            .map_err(e)?
+                            .label(&s.label)
+                            .legend(move |(x, y)| {
+                                Rectangle::new([(x + c - r, y - r), (x + c + r, y + r)], fill)
+                            }),
+                        Marker::Triangle => chart
+                            .draw_series(
+                                pts.iter()
+                                    .map(|&p| TriangleMarker::new(p, r + S as i32, fill)),
+                            )
+                            .map_err(e)?
+                            .label(&s.label)
+                            .legend(move |(x, y)| {
+                                TriangleMarker::new((x + c, y), r + S as i32, fill)
+                            }),
+                        Marker::Cross => chart
+                            .draw_series(pts.iter().map(|&p| Cross::new(p, r, cross)))
+                            .map_err(e)?
+                            .label(&s.label)
+                            .legend(move |(x, y)| Cross::new((x + c, y), r, cross)),
+                    };
+                }
                 Style::Markers => {
                     chart
                         .draw_series(LineSeries::new(pts.clone(), color.mix(0.6).stroke_width(S)))
@@ -367,6 +550,111 @@ impl Figure {
                 .map_err(e)?;
         }
         Ok(())
+    }
+}
+
+/// Radius of a [`Style::Points`] marker [canvas px].
+const MARKER_R: i32 = 5 * S as i32;
+
+/// Lengths of a dashed line's dashes and gaps [canvas px].
+const DASH: f64 = 8.0 * SF;
+const GAP: f64 = 5.0 * SF;
+
+/// The curve through `pts` drawn dashed on `area`, the dashes laid along its length on the
+/// canvas (plotters' `DashedLineSeries` restarts its pattern at every point, so a densely
+/// sampled curve comes out solid).
+fn draw_dashed<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    pts: impl Iterator<Item = CT::From>,
+    style: ShapeStyle,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let base = area.get_base_pixel();
+    let px: Vec<(f64, f64)> = pts
+        .map(|p| {
+            let (x, y) = area.map_coordinate(&p);
+            (f64::from(x - base.0), f64::from(y - base.1))
+        })
+        .collect();
+    let flat = area.strip_coord_spec();
+    for dash in dashes(&px, DASH, GAP) {
+        flat.draw(&PathElement::new(dash, style))?;
+    }
+    Ok(())
+}
+
+/// The pieces of the polyline `px` [px] that are dashes of a pattern of `on` px drawn, `off`
+/// px left out, laid along its length from its start.
+fn dashes(px: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(i32, i32)>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<(i32, i32)> = Vec::new();
+    let round = |p: (f64, f64)| (p.0.round() as i32, p.1.round() as i32);
+    // Where in the pattern the walk is (0 ≤ phase < on + off) and whether it is drawing.
+    let mut phase = 0.0;
+    if let Some(&p0) = px.first() {
+        cur.push(round(p0));
+    }
+    for w in px.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        if len.is_nan() || len <= 0.0 {
+            continue;
+        }
+        let mut done = 0.0;
+        while done < len {
+            let drawing = phase < on;
+            let to_switch = if drawing {
+                on - phase
+            } else {
+                on + off - phase
+            };
+            let step = to_switch.min(len - done);
+            done += step;
+            phase += step;
+            let f = done / len;
+            let p = round((a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1)));
+            if drawing {
+                cur.push(p);
+            }
+            if phase >= on + off {
+                phase = 0.0;
+                cur = vec![p];
+            } else if drawing && phase >= on {
+                if cur.len() > 1 {
+                    out.push(std::mem::take(&mut cur));
+                }
+                cur.clear();
+            }
+        }
+    }
+    if phase < on && cur.len() > 1 {
+        out.push(cur);
+    }
+    out
+}
+
+/// (lo, hi) widened about its middle to span at least `min`.
+fn at_least(lo: f64, hi: f64, min: f64) -> (f64, f64) {
+    if min > 0.0 && min.is_finite() && hi - lo < min {
+        let mid = 0.5 * (lo + hi);
+        (mid - 0.5 * min, mid + 0.5 * min)
+    } else {
+        (lo, hi)
+    }
+}
+
+/// The ranges `xr`, `yr` with the narrower (for a plot of `px` pixels) widened about its
+/// middle, so that a unit is as many pixels along x as along y.
+fn equal_scale(xr: (f64, f64), yr: (f64, f64), px: (u32, u32)) -> ((f64, f64), (f64, f64)) {
+    let (w, h) = (f64::from(px.0.max(1)), f64::from(px.1.max(1)));
+    let (sx, sy) = ((xr.1 - xr.0) / w, (yr.1 - yr.0) / h);
+    let widen = |r: (f64, f64), span: f64| {
+        let mid = 0.5 * (r.0 + r.1);
+        (mid - 0.5 * span, mid + 0.5 * span)
+    };
+    if sx < sy {
+        (widen(xr, sy * w), yr)
+    } else {
+        (xr, widen(yr, sx * h))
     }
 }
 
@@ -678,6 +966,82 @@ mod tests {
         (info.width, info.height, buf)
     }
 
+    /// The bounding box (x0, y0, x1, y1) [px] of the pixels of exactly `c`.
+    fn extent_of(w: u32, px: &[u8], c: RGBColor) -> (u32, u32, u32, u32) {
+        let mut b = (u32::MAX, u32::MAX, 0, 0);
+        for (k, p) in px.chunks_exact(3).enumerate() {
+            if p == [c.0, c.1, c.2] {
+                let (x, y) = (k as u32 % w, k as u32 / w);
+                b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn a_circle_is_drawn_round_and_a_wobble_small() {
+        // A unit circle in a wide panel at one scale: as wide as tall on the image (within
+        // a line's width), though the panel is twice as wide as tall.
+        let circle = |n: usize| -> (Vec<f64>, Vec<f64>) {
+            (0..=n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    (a.cos(), a.sin())
+                })
+                .unzip()
+        };
+        let (x, y) = circle(400);
+        let panel = |x: Vec<f64>, y: Vec<f64>, equal: bool, min_span: f64| Panel {
+            title: "p".into(),
+            x_label: "x [m]".into(),
+            y_label: "y [m]".into(),
+            series: vec![Series {
+                label: String::new(),
+                x,
+                y,
+                style: Style::Line,
+            }],
+            equal_aspect: equal,
+            min_y_span: min_span,
+            ..Panel::default()
+        };
+        let fig = |p: Panel| Figure {
+            title: "f".into(),
+            panels: vec![p],
+            note: None,
+            path3d: None,
+            width: 900,
+            height: 450,
+        };
+        let (w, _, px) = decode(
+            &fig(panel(x.clone(), y.clone(), true, 0.0))
+                .to_png()
+                .unwrap(),
+        );
+        let (x0, y0, x1, y1) = extent_of(w, &px, PALETTE[0]);
+        let (dx, dy) = (f64::from(x1 - x0), f64::from(y1 - y0));
+        assert!((dx - dy).abs() <= 3.0, "{dx} x {dy} px");
+        // Without equal scale the same circle fills the wide plot: an ellipse (the check
+        // above can fail).
+        let (w, _, px) = decode(&fig(panel(x, y, false, 0.0)).to_png().unwrap());
+        let (x0, y0, x1, y1) = extent_of(w, &px, PALETTE[0]);
+        assert!(f64::from(x1 - x0) > 1.5 * f64::from(y1 - y0));
+        // A 2 mm wobble on a 0.5 m least span: under 1/100 of the plot's ≈ 300 px height
+        // (a line's width); without it, stretched over the whole plot.
+        let t: Vec<f64> = (0..=200).map(|k| f64::from(k) * 0.01).collect();
+        let z: Vec<f64> = t.iter().map(|t| 1.0 + 1e-3 * (6.0 * t).sin()).collect();
+        let (w, _, px) = decode(
+            &fig(panel(t.clone(), z.clone(), false, 0.5))
+                .to_png()
+                .unwrap(),
+        );
+        let (_, y0, _, y1) = extent_of(w, &px, PALETTE[0]);
+        assert!(y1 - y0 <= 4, "{}", y1 - y0);
+        let (w, _, px) = decode(&fig(panel(t, z, false, 0.0)).to_png().unwrap());
+        let (_, y0, _, y1) = extent_of(w, &px, PALETTE[0]);
+        assert!(y1 - y0 > 200, "{}", y1 - y0);
+    }
+
     #[test]
     fn png_lines_are_anti_aliased() {
         // One steep line, so that every row it crosses has edge pixels.
@@ -794,6 +1158,42 @@ mod tests {
         let mut f = sample();
         f.panels[0].series[0].y.pop();
         assert!(matches!(f.to_png(), Err(FigureError::Data { .. })));
+    }
+
+    #[test]
+    fn dashes_follow_the_length_not_the_points() {
+        // A 100 px line, 8 on 5 off: dashes start every 13 px, 8 px long but the last (91 to
+        // 99 then cut at 100: 8 px), 8 of them, 64 px drawn; the same line as 1000 points
+        // gives the same dashes (plotters' own restarts its pattern at each point).
+        let coarse = dashes(&[(0.0, 0.0), (100.0, 0.0)], 8.0, 5.0);
+        let fine: Vec<(f64, f64)> = (0..=1000).map(|k| (0.1 * k as f64, 0.0)).collect();
+        let fine = dashes(&fine, 8.0, 5.0);
+        let ends = |d: &[Vec<(i32, i32)>]| -> Vec<(i32, i32)> {
+            d.iter().map(|p| (p[0].0, p[p.len() - 1].0)).collect()
+        };
+        let expect: Vec<(i32, i32)> = (0..8).map(|k| (13 * k, 13 * k + 8)).collect();
+        assert_eq!(ends(&coarse), expect);
+        assert_eq!(ends(&fine), expect);
+    }
+
+    #[test]
+    fn equal_scale_and_least_spans() {
+        // 2 m by 1 m into 400 px by 400 px: y widens to 2 m about its middle.
+        let ((x0, x1), (y0, y1)) = equal_scale((0.0, 2.0), (0.0, 1.0), (400, 400));
+        assert_eq!((x0, x1), (0.0, 2.0));
+        assert!(
+            (y0 + 0.5).abs() < 1e-12 && (y1 - 1.5).abs() < 1e-12,
+            "{y0} {y1}"
+        );
+        // 1 m by 1 m into 800 px by 400 px: x widens to 2 m.
+        let ((x0, x1), _) = equal_scale((0.0, 1.0), (0.0, 1.0), (800, 400));
+        assert!(
+            (x0 + 0.5).abs() < 1e-12 && (x1 - 1.5).abs() < 1e-12,
+            "{x0} {x1}"
+        );
+        // A 14 mm wobble about 1 m on a 0.5 m axis; a wide range is kept.
+        assert_eq!(at_least(0.993, 1.007, 0.5), (0.75, 1.25));
+        assert_eq!(at_least(0.0, 2.0, 0.5), (0.0, 2.0));
     }
 
     #[test]

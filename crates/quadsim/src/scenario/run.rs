@@ -54,7 +54,13 @@ pub fn figures(s: &Scenario, traj: &Trajectory) -> Vec<(String, Figure)> {
         name: &s.name,
         vehicle: &s.vehicle.name,
     };
-    layouts::scenario(titles, s.kind(), traj)
+    let start = traj.x.get(..3).map_or([0.0; 3], |x| match s.kind() {
+        // The planar model's first states are y and z.
+        crate::model::ModelKind::Quad2d => [0.0, x[0], x[1]],
+        _ => [x[0], x[1], x[2]],
+    });
+    let desired = layouts::Desired::of(&s.plan.reference(), start);
+    layouts::scenario_with(titles, s.kind(), traj, &desired)
 }
 
 /// Every file of a run of `s` with trajectory `traj`, rendered: the figures in the scenario's
