@@ -310,11 +310,13 @@ fn the_worked_example_is_a_sweep_with_the_new_columns() {
         format!("sample,wind.dryden.w20,vehicle.mass,{FULL}")
     );
     assert_eq!(rows.len(), 2);
-    // Its figure has a histogram per numeric metric, the new ones included.
+    // Its figure has a histogram per numeric metric, the new ones included (titled with the
+    // sample count, or that all samples are equal, as a saturation time of 0 s may be).
     let svg = fs::read_to_string(out.join("monte_carlo_dryden_ekf_summary_metrics.svg")).unwrap();
     for name in FULL.split(',').filter(|n| *n != "crashed") {
         assert!(
-            svg.contains(&format!("{name}: 2 samples")),
+            svg.contains(&format!("{name}: 2 samples"))
+                || svg.contains(&format!("{name}: all 2 samples equal")),
             "{name} in the figure"
         );
     }

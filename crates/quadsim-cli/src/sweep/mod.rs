@@ -538,8 +538,19 @@ pub fn run_sweep(path: &Path, opts: &SweepOptions) -> Result<SweepReport, anyhow
         let b = indicatif::ProgressBar::new((last - first) as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} samples  {per_sec}  eta {eta}",
+                "{bar:40} {pos}/{len} samples  {rate}  eta {eta}",
             )
+            .map(|st| {
+                // The mean rate since the start, as the closing line gives it (indicatif's
+                // own `per_sec` is a short-window estimate printed with four decimals).
+                st.with_key(
+                    "rate",
+                    move |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let done = s.pos().saturating_sub(resumed as u64);
+                        let _ = w.write_str(&rate_text(done, s.elapsed().as_secs_f64()));
+                    },
+                )
+            })
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b.set_position(resumed as u64);
@@ -819,6 +830,16 @@ fn write_summary_mat(
     Ok(())
 }
 
+/// A progress bar's rate: `done` samples in `secs` seconds as whole samples per second
+/// ("1037 samples/s"); nothing before there is a rate to give.
+fn rate_text(done: u64, secs: f64) -> String {
+    if secs > 0.0 && done > 0 {
+        format!("{:.0} samples/s", done as f64 / secs)
+    } else {
+        String::new()
+    }
+}
+
 /// Histograms of the metric `columns` (sorted), called `names`.
 fn metrics_figure(
     name: &str,
@@ -831,18 +852,27 @@ fn metrics_figure(
         if c.is_empty() {
             continue;
         }
-        let (mut lo, hi) = (c[0], c[c.len() - 1]); // sorted
+        let finite: Vec<f64> = c.iter().copied().filter(|v| v.is_finite()).collect();
+        let (Some(&lo), Some(&hi)) = (finite.first(), finite.last()) else {
+            continue;
+        };
         let bins = 30;
-        let w = if hi > lo {
-            (hi - lo) / bins as f64
+        let (lo, w, title) = if hi > lo {
+            let w = (hi - lo) / bins as f64;
+            (lo, w, format!("{metric}: {} samples", c.len()))
         } else {
-            // All samples equal: one bar in the middle of a small range around the value.
-            let span = if lo == 0.0 { 1.0 } else { 0.2 * lo.abs() };
-            lo -= 0.5 * span;
-            span / bins as f64
+            // All samples equal: one bar at the value on an axis that starts at it (the
+            // metrics are not negative) and says so, not a made-up spread about it.
+            let w = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() } / bins as f64;
+            let v = quadsim::display::num(&lo);
+            (
+                lo,
+                w,
+                format!("{metric}: all {} samples equal {v}", c.len()),
+            )
         };
         let mut counts = vec![0.0; bins];
-        for v in c {
+        for v in &finite {
             let k = (((v - lo) / w) as usize).min(bins - 1);
             counts[k] += 1.0;
         }
@@ -855,7 +885,7 @@ fn metrics_figure(
         x.push(lo + bins as f64 * w);
         y.push(0.0);
         panels.push(Panel {
-            title: format!("{metric}: {} samples", c.len()),
+            title,
             x_label: metric.to_string(),
             y_label: "Samples per bin".into(),
             series: vec![Series {
@@ -865,6 +895,7 @@ fn metrics_figure(
                 style: Style::Line,
             }],
             vlines: Vec::new(),
+            integer_y: true,
             ..Panel::default()
         });
     }
@@ -882,6 +913,32 @@ fn metrics_figure(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_progress_rate_is_the_mean_in_whole_samples() {
+        assert_eq!(rate_text(2075, 2.0), "1038 samples/s");
+        assert_eq!(rate_text(0, 0.0), "");
+        assert_eq!(rate_text(5, 0.0), "");
+    }
+
+    #[test]
+    fn histograms_of_constant_metrics_and_their_counts() {
+        // 50 samples of 0 s: one bar of 50 at 0 on an axis from 0, the title says so.
+        let zeros = vec![0.0; 50];
+        let f = metrics_figure("s", &[zeros], &["saturation_time [s]"]);
+        let p = &f.panels[0];
+        assert_eq!(p.title, "saturation_time [s]: all 50 samples equal 0");
+        let s = &p.series[0];
+        assert!(s.x.iter().all(|&x| x >= 0.0), "{:?}", &s.x[..4]);
+        assert_eq!(s.y.iter().copied().fold(0.0, f64::max), 50.0);
+        assert!(p.integer_y);
+        // The bar heights sum to the sample count (each bin drawn as two points).
+        let v: Vec<f64> = (0..40).map(|k| f64::from(k) * 0.25).collect();
+        let f = metrics_figure("s", &[v], &["m [1]"]);
+        let y = &f.panels[0].series[0].y;
+        let total: f64 = y[1..y.len() - 1].iter().step_by(2).sum();
+        assert_eq!(total, 40.0);
+    }
 
     #[test]
     fn shard_slices_tile_the_samples_without_overflow() {

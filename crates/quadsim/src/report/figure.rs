@@ -89,6 +89,9 @@ pub struct Panel {
     /// by less is drawn on an axis this wide about its middle, so that a millimetre's wobble
     /// is not stretched over the whole height (state the true range in the title).
     pub min_y_span: f64,
+    /// The y axis counts (samples per bin): ticks at whole numbers only, without decimals.
+    /// Default off.
+    pub integer_y: bool,
 }
 
 impl Default for Panel {
@@ -103,6 +106,7 @@ impl Default for Panel {
             y_range: None,
             equal_aspect: false,
             min_y_span: 0.0,
+            integer_y: false,
         }
     }
 }

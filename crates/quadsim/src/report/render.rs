@@ -395,8 +395,20 @@ impl Figure {
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
         let xfmt = |v: &f64| tick_label(*v, x1 - x0);
-        let yfmt = |v: &f64| tick_label(*v, y1 - y0);
-        let y_labels = if plot_px.1 < 150 * S { 4 } else { 6 };
+        let integer_y = panel.integer_y;
+        let yfmt = |v: &f64| {
+            if integer_y {
+                format!("{v:.0}")
+            } else {
+                tick_label(*v, y1 - y0)
+            }
+        };
+        let mut y_labels = if plot_px.1 < 150 * S { 4 } else { 6 };
+        if integer_y {
+            // No more ticks than whole numbers in the range, so the step is at least 1 (the
+            // tick values are plotters' 1-2-5 steps, whole numbers from 1 up).
+            y_labels = y_labels.min((y1 - y0).floor().max(1.0) as usize + 1);
+        }
         chart
             .configure_mesh()
             .x_desc(&panel.x_label)
@@ -1040,6 +1052,48 @@ mod tests {
         let (w, _, px) = decode(&fig(panel(t, z, false, 0.0)).to_png().unwrap());
         let (_, y0, _, y1) = extent_of(w, &px, PALETTE[0]);
         assert!(y1 - y0 > 200, "{}", y1 - y0);
+    }
+
+    #[test]
+    fn count_axes_tick_whole_numbers() {
+        // Counts of 0 to 2 over 0 to 10: plotters alone ticks y at 0.5 steps ("0.5", "1.5"
+        // labels); a count axis only at 0, 1, 2.
+        let panel = |integer_y: bool| Panel {
+            title: "h".into(),
+            x_label: "m [1]".into(),
+            y_label: "Samples per bin".into(),
+            series: vec![Series {
+                label: String::new(),
+                x: vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0],
+                y: vec![0.0, 2.0, 1.0, 2.0, 1.0, 0.0],
+                style: Style::Line,
+            }],
+            integer_y,
+            ..Panel::default()
+        };
+        let labels = |integer_y: bool| -> Vec<String> {
+            let f = Figure {
+                title: "f".into(),
+                panels: vec![panel(integer_y)],
+                note: None,
+                path3d: None,
+                width: 800,
+                height: 500,
+            };
+            let svg = f.to_svg().unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            doc.descendants()
+                .filter(|n| n.has_tag_name("text"))
+                .filter_map(|n| n.text().map(|t| t.trim().to_string()))
+                .collect()
+        };
+        let halves = |l: &[String]| l.iter().filter(|t| t.ends_with(".5")).count();
+        assert!(halves(&labels(false)) > 0, "{:?}", labels(false));
+        let ints = labels(true);
+        assert_eq!(halves(&ints), 0, "{ints:?}");
+        for k in ["0", "1", "2"] {
+            assert!(ints.iter().any(|t| t == k), "{k} in {ints:?}");
+        }
     }
 
     #[test]
