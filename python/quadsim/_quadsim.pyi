@@ -126,6 +126,11 @@ class RunResult:
     @property
     def files(self) -> List[str]: ...
     @property
+    def streams(self) -> Dict[str, Dict[str, Any]]:
+        """The streams recorded besides the rows (wind, sensors, estimate), by name: each a
+        dict with ``t`` (samples) [s], ``values`` (samples × columns), ``columns``, ``labels``
+        and ``units``; empty for an ideal flight."""
+    @property
     def info(self) -> Dict[str, Any]:
         """The MAT-file's ``info`` struct (docs/mat-files.md) as a dict: structs are dicts, cell
         and struct arrays lists, text str, 1×1 doubles float, ``[]`` None."""

@@ -279,3 +279,56 @@ def test_console_script_ends_quietly_on_a_closed_pipe():
     err = p.stderr.read().decode()
     assert p.wait() == -signal.SIGPIPE, err
     assert "panicked" not in err and "PanicException" not in err, err
+
+
+QUIET_SENSORS = """
+name = "quiet"
+[model]
+kind = "3d"
+[initial]
+position = [0.0, 0.0, 1.0]
+[solver]
+method = "rk4"
+dt = 0.002
+[controller]
+kind = "geometric"
+rate_hz = 500
+[mission]
+waypoints = [{ position = [0.2, 0.0, 1.0], hold = 0.4 }]
+[sensors.imu]
+rate_hz = 250
+accel = { noise_density = 0.0, bias_random_walk = 0.0 }
+gyro = { noise_density = 0.0, bias_random_walk = 0.0 }
+[sensors.mocap]
+rate_hz = 50
+position_sigma = 0.0
+attitude_sigma_deg = 0.0
+[output]
+formats = []
+"""
+
+
+def test_streams_hold_each_sensors_samples_at_its_own_rate():
+    # Noise off: the gyroscope reads the true body rates and mocap the true position, at
+    # every 2nd and every 10th tick of the 500 Hz controller, from the first.
+    r = quadsim.run(QUIET_SENSORS)
+    s = r.streams
+    assert set(s) == {"imu", "mocap"}
+    imu, mocap = s["imu"], s["mocap"]
+    assert imu["t"].shape == (100,) and mocap["t"].shape == (20,)
+    np.testing.assert_allclose(np.diff(imu["t"]), 1 / 250, rtol=1e-9)
+    np.testing.assert_allclose(np.diff(mocap["t"]), 1 / 50, rtol=1e-9)
+    assert imu["values"].shape == (100, len(imu["columns"])) and len(imu["units"]) == 6
+    # Every tick is a row: the row at each sample time holds the true state.
+    row = {round(t * 500): i for i, t in enumerate(r.t)}
+    rates = [r.columns.index(c) for c in ("p", "q", "r")]
+    gyro = [imu["columns"].index(c) for c in ("gx", "gy", "gz")]
+    for k, t in enumerate(imu["t"]):
+        truth = r.x[row[round(t * 500)], rates]
+        np.testing.assert_array_equal(imu["values"][k, gyro], truth)
+    pos = [r.columns.index(c) for c in ("x", "y", "z")]
+    for k, t in enumerate(mocap["t"]):
+        np.testing.assert_array_equal(mocap["values"][k, :3], r.x[row[round(t * 500)], pos])
+    assert not imu["values"].flags.writeable
+    # An ideal flight has none.
+    assert quadsim.run(EXAMPLES / "geometric_circle_3d.toml").streams == {}

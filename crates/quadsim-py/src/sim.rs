@@ -208,6 +208,33 @@ impl RunResult {
     fn files(&self) -> Vec<String> {
         self.files.clone()
     }
+    /// The streams recorded besides the rows, each at its own times (the wind, each sensor's
+    /// measurements, the estimate: docs/scenarios.md), by name ("wind", "imu", "mocap",
+    /// "baro", "estimate"): a dict with `t` (samples) [s], `values` (samples × columns),
+    /// `columns`, `labels` and `units` (new read-only arrays at each call). Empty for an
+    /// ideal flight.
+    #[getter]
+    fn streams<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        for s in &self.meta.streams {
+            let e = PyDict::new(py);
+            let values = Array2::from_shape_vec((s.t.len(), s.columns.len()), s.values.clone())
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            e.set_item("t", read_only(PyArray1::from_vec(py, s.t.clone()))?)?;
+            e.set_item("values", read_only(values.into_pyarray(py))?)?;
+            e.set_item("columns", names(&s.columns))?;
+            e.set_item(
+                "labels",
+                s.columns.iter().map(|c| c.label).collect::<Vec<_>>(),
+            )?;
+            e.set_item(
+                "units",
+                s.columns.iter().map(|c| c.unit).collect::<Vec<_>>(),
+            )?;
+            out.set_item(s.name, e)?;
+        }
+        Ok(out)
+    }
 
     /// Writes the run's MAT-file (Level 5, as `quadsim run` / `quadsim lab` write it) to `path`,
     /// atomically.
