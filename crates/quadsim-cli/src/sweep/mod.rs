@@ -863,7 +863,8 @@ fn metrics_figure(
         } else {
             // All samples equal: one bar at the value on an axis that starts at it (the
             // metrics are not negative) and says so, not a made-up spread about it.
-            let w = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() } / bins as f64;
+            let axis = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+            let w = axis / bins as f64;
             let v = quadsim::display::num(&lo);
             (
                 lo,

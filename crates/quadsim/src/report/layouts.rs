@@ -366,21 +366,30 @@ fn path_figure(
     world: [usize; 3],
     desired: &Desired,
 ) -> Figure {
-    let col = |a: usize| traj.column(a);
-    let first_last = |a: usize| {
-        let c = col(a);
+    // Each drawn column read once (the others stay empty).
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); traj.dim()];
+    for a in [i, j].into_iter().chain(side.map(|(k, _)| k)) {
+        cols[a] = traj.column(a);
+    }
+    let ends = |c: &[f64]| {
         (
             c.first().copied().unwrap_or(f64::NAN),
             c.last().copied().unwrap_or(f64::NAN),
         )
+    };
+    let point = |label: &str, x: f64, y: f64, marker: Marker| Series {
+        label: label.into(),
+        x: vec![x],
+        y: vec![y],
+        style: Style::Points(marker),
     };
     // The flown path, the desired path, the waypoints, the start and the end, of columns a
     // (abscissa) and b (ordinate); wa, wb their world axes.
     let series = |(a, wa): (usize, usize), (b, wb): (usize, usize)| {
         let mut v = vec![Series {
             label: "flown path".into(),
-            x: col(a),
-            y: col(b),
+            x: cols[a].clone(),
+            y: cols[b].clone(),
             style: Style::Line,
         }];
         if !desired.path.is_empty() {
@@ -399,19 +408,9 @@ fn path_figure(
                 style: Style::Points(Marker::Triangle),
             });
         }
-        let ((a0, a1), (b0, b1)) = (first_last(a), first_last(b));
-        v.push(Series {
-            label: "start".into(),
-            x: vec![a0],
-            y: vec![b0],
-            style: Style::Points(Marker::Circle),
-        });
-        v.push(Series {
-            label: "end".into(),
-            x: vec![a1],
-            y: vec![b1],
-            style: Style::Points(Marker::Square),
-        });
+        let ((a0, a1), (b0, b1)) = (ends(&cols[a]), ends(&cols[b]));
+        v.push(point("start", a0, b0, Marker::Circle));
+        v.push(point("end", a1, b1, Marker::Square));
         v
     };
     let mut panels = vec![Panel {
@@ -431,10 +430,10 @@ fn path_figure(
     if let Some((k, zl)) = side {
         let horizontal = [i, j]
             .iter()
-            .filter_map(|&a| extent(col(a).into_iter()).map(|(lo, hi)| hi - lo))
+            .filter_map(|&a| extent(cols[a].iter().copied()).map(|(lo, hi)| hi - lo))
             .fold(0.0, f64::max);
         let min_span = min_vertical_span(horizontal);
-        let title = match extent(col(k).into_iter()) {
+        let title = match extent(cols[k].iter().copied()) {
             Some((lo, hi)) => format!("Side view (height z from {lo:.3} to {hi:.3} m)"),
             None => "Side view".into(),
         };

@@ -229,28 +229,36 @@ impl Figure {
                 .map_err(e)?;
         }
         let swap = |q: &[f64; 3]| (q[0], q[2], q[1]);
-        // The colours of the entries in order, as a panel's series get theirs: flown path,
-        // desired path and waypoints where there are any, start, end.
-        let mut kinds: Vec<u8> = vec![0];
+        // The entries in order, each coloured by its place as a panel's series are: flown
+        // path, desired path and waypoints where there are any, start, end.
+        #[derive(Clone, Copy, PartialEq)]
+        enum Entry {
+            Flown,
+            Desired,
+            Waypoints,
+            Start,
+            End,
+        }
+        let mut entries = vec![(p.label.as_str(), Entry::Flown)];
         if !p.desired.is_empty() {
-            kinds.push(1);
+            entries.push(("desired path", Entry::Desired));
         }
         if !p.waypoints.is_empty() {
-            kinds.push(2);
+            entries.push(("waypoints", Entry::Waypoints));
         }
-        kinds.extend([3, 4]);
-        let color_of = |kind: u8| {
-            let k = kinds.iter().position(|&c| c == kind).unwrap_or(0);
+        entries.extend([("start", Entry::Start), ("end", Entry::End)]);
+        let color_of = |kind: Entry| {
+            let k = entries.iter().position(|e| e.1 == kind).unwrap_or(0);
             PALETTE[k % PALETTE.len()]
         };
-        let flown = color_of(0);
+        let flown = color_of(Entry::Flown);
         chart
             .draw_series(LineSeries::new(
                 p.points.iter().map(swap),
                 flown.stroke_width(2 * S),
             ))
             .map_err(e)?;
-        let desired = color_of(1);
+        let desired = color_of(Entry::Desired);
         if !p.desired.is_empty() {
             draw_dashed(
                 chart.plotting_area(),
@@ -259,7 +267,7 @@ impl Figure {
             )
             .map_err(e)?;
         }
-        let waypoint = color_of(2);
+        let waypoint = color_of(Entry::Waypoints);
         chart
             .draw_series(
                 p.waypoints
@@ -267,7 +275,7 @@ impl Figure {
                     .map(|q| TriangleMarker::new(swap(q), MARKER_R + S as i32, waypoint.filled())),
             )
             .map_err(e)?;
-        let (start, end) = (color_of(3), color_of(4));
+        let (start, end) = (color_of(Entry::Start), color_of(Entry::End));
         let r = MARKER_R;
         if let (Some(a), Some(b)) = (p.points.first(), p.points.last()) {
             chart
@@ -280,19 +288,6 @@ impl Figure {
                 .map_err(e)?;
         }
         // The legend, by hand, in its column: an icon and a label per entry, centred.
-        let entries: Vec<(&str, u8)> = kinds
-            .iter()
-            .map(|&k| {
-                let label = match k {
-                    0 => p.label.as_str(),
-                    1 => "desired path",
-                    2 => "waypoints",
-                    3 => "start",
-                    _ => "end",
-                };
-                (label, k)
-            })
-            .collect();
         let row = (LEGEND_FONT * 1.6) as i32;
         let top = (h as i32 - row * entries.len() as i32) / 2;
         let text = (FONT, LEGEND_FONT).into_font().color(&BLACK).pos(
@@ -307,11 +302,11 @@ impl Figure {
             let yk = top + row * k as i32 + row / 2;
             let c = x0 + icon / 2;
             match kind {
-                0 => side.draw(&PathElement::new(
+                Entry::Flown => side.draw(&PathElement::new(
                     vec![(x0, yk), (x0 + icon, yk)],
                     flown.stroke_width(2 * S),
                 )),
-                1 => {
+                Entry::Desired => {
                     let d = 12 * S as i32;
                     side.draw(&PathElement::new(
                         vec![(x0, yk), (x0 + d, yk)],
@@ -324,13 +319,13 @@ impl Figure {
                         ))
                     })
                 }
-                2 => side.draw(&TriangleMarker::new(
+                Entry::Waypoints => side.draw(&TriangleMarker::new(
                     (c, yk),
                     r + S as i32,
                     waypoint.filled(),
                 )),
-                3 => side.draw(&Circle::new((c, yk), r, start.filled())),
-                _ => side.draw(&Rectangle::new(
+                Entry::Start => side.draw(&Circle::new((c, yk), r, start.filled())),
+                Entry::End => side.draw(&Rectangle::new(
                     [(c - r, yk - r), (c + r, yk + r)],
                     end.filled(),
                 )),
