@@ -12,7 +12,7 @@ use crate::sweep;
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use quadsim::display::num;
 use quadsim::lab::{final_states_table, motor_speeds, run_lab, LabConfig, LabReport};
@@ -57,6 +57,14 @@ enum Command {
         /// its equations and parameters, the figures, the final state).
         #[arg(long)]
         report: bool,
+        /// Also animate the flight (2D and 3D models): NAME.gif, and NAME.html, an interactive
+        /// replay page with everything inline (3D view with orbit and zoom, time slider, play,
+        /// speed, linked plots) that works offline.
+        #[arg(long)]
+        animate: bool,
+        /// Playback speed of the GIF: flight seconds per second (default 1, real time).
+        #[arg(long, value_name = "X", requires = "animate")]
+        speed: Option<f64>,
     },
     /// Run many flights of a scenario with the values its [sweep] table varies, in parallel.
     ///
@@ -433,22 +441,53 @@ mod reports {
     }
 }
 
-fn run(file: PathBuf, out: Option<PathBuf>, report: bool, command: &str) -> Result<()> {
+/// What `quadsim run` writes besides the figures and data.
+struct RunExtras {
+    /// The published report.
+    report: bool,
+    /// The animation, at this playback speed.
+    animate: Option<f64>,
+}
+
+fn run(file: PathBuf, out: Option<PathBuf>, extras: RunExtras, command: &str) -> Result<()> {
     let s = quadsim::scenario::load(&file)?;
+    let context = || file.display().to_string();
+    if let Some(speed) = extras.animate {
+        if !(speed > 0.0 && speed.is_finite()) {
+            bail!("--speed must be a positive number of flight seconds per second, not {speed}");
+        }
+        if s.kind() == quadsim::model::ModelKind::Quad1d {
+            bail!(
+                "{}: --animate draws the vehicle's attitude, which the 1D model does not have; \
+                 animate a 2D or 3D scenario",
+                file.display()
+            );
+        }
+    }
     let out = out.unwrap_or_else(|| PathBuf::from("quadsim-out").join(&s.name));
-    let report = if report {
-        let context = || file.display().to_string();
-        let traj = s.simulate().with_context(context)?;
-        let mut files = quadsim::scenario::run::artifacts(&s, &traj).with_context(context)?;
+    let traj = s.simulate().with_context(context)?;
+    let mut files = quadsim::scenario::run::artifacts(&s, &traj).with_context(context)?;
+    if extras.report {
         let report = reports::run(&s, &traj, command, &files)?;
         files.extend(report);
-        quadsim::scenario::run::RunReport {
-            files: write_all(&out, &files).with_context(context)?,
-            traj,
-        }
-    } else {
-        quadsim::scenario::run::run_scenario(&s, &out)
-            .with_context(|| file.display().to_string())?
+    }
+    if let Some(speed) = extras.animate {
+        let a = quadsim::report::animate::Animation {
+            speed,
+            ..Default::default()
+        };
+        let bar = frame_bar();
+        let anim = quadsim::scenario::run::animation(&s, &traj, &a, &mut |i, n| {
+            bar.set_length(n as u64);
+            bar.set_position(i as u64);
+        })
+        .with_context(context)?;
+        bar.finish_and_clear();
+        files.extend(anim);
+    }
+    let report = quadsim::scenario::run::RunReport {
+        files: write_all(&out, &files).with_context(context)?,
+        traj,
     };
     println!("quadsim run: {}", describe(&s));
     println!("wrote {} files:", report.files.len());
@@ -472,6 +511,20 @@ fn run(file: PathBuf, out: Option<PathBuf>, report: bool, command: &str) -> Resu
         tr.function_evaluations
     );
     Ok(())
+}
+
+/// A progress bar for the animation's frames on a terminal (hidden otherwise).
+fn frame_bar() -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(0);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("animating {bar:30} frame {pos}/{len}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
 }
 
 fn sweep(args: SweepArgs) -> Result<()> {
@@ -722,7 +775,19 @@ where
     let cli = Cli::parse_from(words);
     let result = match cli.command {
         Some(Command::Lab(args)) => lab(args, &command),
-        Some(Command::Run { file, out, report }) => run(file, out, report, &command),
+        Some(Command::Run {
+            file,
+            out,
+            report,
+            animate,
+            speed,
+        }) => {
+            let extras = RunExtras {
+                report,
+                animate: animate.then_some(speed.unwrap_or(1.0)),
+            };
+            run(file, out, extras, &command)
+        }
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Check { file }) => check(&file),
         Some(Command::Vehicles) => {

@@ -207,3 +207,85 @@ fn an_unwritable_output_folder_is_one_line_and_writes_nothing() {
         "only the blocking file"
     );
 }
+
+#[test]
+fn animate_writes_a_looping_gif_and_a_replay_page_and_refuses_bad_uses() {
+    let tmp = TempDir::new("animate");
+    let ex = |name: &str| {
+        examples()
+            .into_iter()
+            .find(|p| p.file_stem().is_some_and(|s| s == name))
+            .unwrap()
+    };
+    let planar = ex("planar_2d");
+    let out = tmp.0.join("planar");
+    let o = quadsim(&[
+        "run",
+        planar.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--animate",
+        "--speed",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("planar_2d.gif") && stdout.contains("planar_2d.html"),
+        "{stdout}"
+    );
+    // The GIF: GIF89a, looping forever, its frames' delays (all but the last, which holds)
+    // adding up to the 13 s flight at twice real time: 6.5 s.
+    let bytes = fs::read(out.join("planar_2d.gif")).unwrap();
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::RGBA);
+    let mut d = opts.read_info(bytes.as_slice()).unwrap();
+    assert_eq!(d.repeat(), gif::Repeat::Infinite);
+    assert_eq!((d.width(), d.height()), (640, 480));
+    let mut delays = Vec::new();
+    while let Some(f) = d.read_next_frame().unwrap() {
+        delays.push(f.delay as u32);
+    }
+    assert_eq!(delays.len(), 131, "6.5 s at 20 frames/s, and the last");
+    assert_eq!(delays[..delays.len() - 1].iter().sum::<u32>(), 650);
+    // The page: one file with its data inline.
+    let html = fs::read_to_string(out.join("planar_2d.html")).unwrap();
+    assert!(html.contains("const QS = {") && html.contains("\"kind\":\"2d\""));
+    assert!(!html.contains("<script src"));
+
+    // The 1D model has no attitude to draw: refused before anything is written.
+    let one = ex("altitude_pid_1d");
+    let out1 = tmp.0.join("one");
+    let o = quadsim(&[
+        "run",
+        one.to_str().unwrap(),
+        "--out",
+        out1.to_str().unwrap(),
+        "--animate",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("1D model") && err.contains("2D or 3D"),
+        "{err}"
+    );
+    assert!(!out1.exists());
+    // A speed of zero or below, or not a number, is refused; --speed needs --animate.
+    for speed in ["0", "-1", "inf", "NaN"] {
+        let o = quadsim(&[
+            "run",
+            planar.to_str().unwrap(),
+            "--out",
+            out1.to_str().unwrap(),
+            "--animate",
+            &format!("--speed={speed}"),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{speed}: {err}");
+        assert!(err.contains("--speed must be a positive number"), "{err}");
+    }
+    let o = quadsim(&["run", planar.to_str().unwrap(), "--speed", "2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--animate"));
+    assert!(!out1.exists());
+}

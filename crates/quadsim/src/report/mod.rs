@@ -10,6 +10,7 @@
 //! Rendering figures needs the default cargo feature `figures` (plotters); without it the
 //! figure types exist and rendering one is an error.
 
+pub mod animate;
 pub mod csv;
 pub mod figure;
 #[cfg(feature = "figures")]
@@ -20,6 +21,7 @@ pub mod mat;
 pub mod matread;
 #[cfg(feature = "figures")]
 mod render;
+pub mod replay;
 
 use std::fs;
 use std::io::Write;

@@ -61,24 +61,9 @@ fn fontdb() -> Arc<usvg::fontdb::Database> {
 pub(super) fn png(fig: &Figure) -> Result<Vec<u8>, FigureError> {
     let svg = svg(fig)?;
     let (w, h) = (fig.width, fig.height);
-    let opt = usvg::Options {
-        font_family: "DejaVu Sans".into(),
-        fontdb: fontdb(),
-        ..usvg::Options::default()
-    };
-    let tree = usvg::Tree::from_str(&svg, &opt).map_err(|e| fig.draw_err(e))?;
-    let mut pixmap = tiny_skia::Pixmap::new(w, h)
-        .ok_or_else(|| fig.draw_err(format!("cannot make a {w}×{h} image")))?;
-    pixmap.fill(tiny_skia::Color::WHITE);
-    resvg::render(
-        &tree,
-        tiny_skia::Transform::identity(),
-        &mut pixmap.as_mut(),
-    );
-    // Opaque everywhere (a white background under everything), so the premultiplied RGBA is
-    // plain RGBA and the alpha can go.
-    let rgb: Vec<u8> = pixmap
-        .data()
+    let rgba = rasterise(&svg, w, h).map_err(|e| fig.draw_err(e))?;
+    // Opaque everywhere (a white background under everything), so the alpha can go.
+    let rgb: Vec<u8> = rgba
         .chunks_exact(4)
         .flat_map(|p| [p[0], p[1], p[2]])
         .collect();
@@ -91,6 +76,27 @@ pub(super) fn png(fig: &Figure) -> Result<Vec<u8>, FigureError> {
         writer.write_image_data(&rgb).map_err(|e| fig.draw_err(e))?;
     }
     Ok(out)
+}
+
+/// The SVG document `svg` drawn on a white `w`×`h` canvas by resvg, its text in the embedded
+/// DejaVu fonts: RGBA bytes, row by row, opaque everywhere (so the premultiplied RGBA that
+/// tiny-skia keeps is plain RGBA).
+pub(super) fn rasterise(svg: &str, w: u32, h: u32) -> Result<Vec<u8>, String> {
+    let opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: fontdb(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| e.to_string())?;
+    let mut pixmap =
+        tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("cannot make a {w}×{h} image"))?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::identity(),
+        &mut pixmap.as_mut(),
+    );
+    Ok(pixmap.take())
 }
 
 /// The figure as an SVG document (checked by the caller).

@@ -10,10 +10,13 @@ use std::path::{Path, PathBuf};
 
 use super::{Plan, Scenario};
 use crate::control::Timing;
+use crate::model::Layout;
+use crate::report::animate::{self, Animation};
 use crate::report::figure::Figure;
 use crate::report::info::{ControllerInfo, ModeInfo, RunMeta};
 use crate::report::layouts::{self, Titles};
-use crate::report::mat::{Layout, MatValue};
+use crate::report::mat::{self, MatValue};
+use crate::report::replay::{self, Scene, SceneError};
 use crate::report::{run_files, write_all, Artifact, OutputError, RunInfo};
 use crate::sim::SimError;
 use crate::trajectory::Trajectory;
@@ -27,6 +30,9 @@ pub enum RunError {
     /// Writing the output failed.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The flight cannot be animated.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
 }
 
 crate::report::output_error_from!(RunError);
@@ -54,13 +60,60 @@ pub fn figures(s: &Scenario, traj: &Trajectory) -> Vec<(String, Figure)> {
         name: &s.name,
         vehicle: &s.vehicle.name,
     };
+    layouts::scenario_with(titles, s.kind(), traj, &desired(s, traj))
+}
+
+/// What a run of `s` was asked to fly, from where `traj` starts.
+fn desired(s: &Scenario, traj: &Trajectory) -> layouts::Desired {
     let start = traj.x.get(..3).map_or([0.0; 3], |x| match s.kind() {
         // The planar model's first states are y and z.
         crate::model::ModelKind::Quad2d => [0.0, x[0], x[1]],
         _ => [x[0], x[1], x[2]],
     });
-    let desired = layouts::Desired::of(&s.plan.reference(), start);
-    layouts::scenario_with(titles, s.kind(), traj, &desired)
+    layouts::Desired::of(&s.plan.reference(), start)
+}
+
+/// The replay scene of a run of `s` with trajectory `traj` (2D and 3D models; the 1D model
+/// has no attitude to show and is refused).
+pub fn scene(s: &Scenario, traj: &Trajectory) -> Result<Scene, SceneError> {
+    let subtitle = format!(
+        "{} · {} · {} · {}",
+        s.vehicle.name,
+        s.kind().label(),
+        traj.method,
+        s.plan.controller_label()
+    );
+    let layout = s.plan.model3d().map_or(Layout::X, |m| m.layout);
+    Scene::new(
+        (&s.name, &subtitle),
+        s.kind(),
+        traj,
+        &desired(s, traj),
+        &s.vehicle,
+        (layout.rotor_positions(s.vehicle.arm), s.g),
+    )
+}
+
+/// A run's animation files: `NAME.gif` ([`animate::gif`], `progress` told of each frame) and
+/// the self-contained replay page `NAME.html` ([`replay::page`]).
+pub fn animation(
+    s: &Scenario,
+    traj: &Trajectory,
+    a: &Animation,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<Artifact>, RunError> {
+    let scene = scene(s, traj)?;
+    let gif = animate::gif(&scene, a, progress)?;
+    Ok(vec![
+        Artifact {
+            name: format!("{}.gif", s.name),
+            bytes: gif,
+        },
+        Artifact {
+            name: format!("{}.html", s.name),
+            bytes: replay::page(&scene).into_bytes(),
+        },
+    ])
 }
 
 /// Every file of a run of `s` with trajectory `traj`, rendered: the figures in the scenario's
@@ -125,7 +178,7 @@ pub fn info(
         method: &s.method,
         controller,
         modes,
-        layout: Layout::TimeDown,
+        layout: mat::Layout::TimeDown,
         lab: None,
     };
     crate::report::info::info(&meta, traj)
