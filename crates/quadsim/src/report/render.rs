@@ -737,8 +737,13 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
 }
 
 /// A tick label with as many decimals as the axis span needs (two significant digits of the
-/// span), and no "-0".
+/// span), no "-0", and the minus sign (U+2212) for negatives, as the animations and the replay
+/// page write it.
 fn tick_label(v: f64, span: f64) -> String {
+    ascii_tick_label(v, span).replace('-', "\u{2212}")
+}
+
+fn ascii_tick_label(v: f64, span: f64) -> String {
     // A span too small for decimals to read (a difference subplot's): scientific notation.
     if span > 0.0 && span < 1e-4 {
         if v.abs() < 1e-3 * span {
@@ -1259,8 +1264,11 @@ mod tests {
         assert_eq!(tick_label(0.25, 0.9), "0.25");
         assert_eq!(tick_label(150.0, 200.0), "150");
         // Spans too small for decimals: scientific, and a clean zero.
-        assert_eq!(tick_label(2e-5, 4e-5), "2.0e-5");
+        assert_eq!(tick_label(2e-5, 4e-5), "2.0e\u{2212}5");
         assert_eq!(tick_label(-1e-21, 4e-5), "0");
+        // Negatives with the minus sign, not a hyphen.
+        assert_eq!(tick_label(-0.5, 2.0), "\u{2212}0.5");
+        assert_eq!(tick_label(-3e-5, 4e-5), "\u{2212}3.0e\u{2212}5");
         assert_eq!(range([0.0, 0.0].into_iter(), 0.1), (-1.0, 1.0));
         assert_eq!(
             range([0.0, 1e-17, -2e-17].into_iter(), 0.1),
