@@ -13,8 +13,8 @@
 
 use std::fmt::Write;
 
-use super::figure::FigureError;
-use super::replay::{Pose, Scene};
+use super::figure::{at_least, FigureError};
+use super::replay::{escape_html, Pose, Scene};
 use crate::model::ModelKind;
 
 /// How to animate a flight.
@@ -465,7 +465,7 @@ fn header(s: &mut String, scene: &Scene, t: f64, a: &Animation) {
     let _ = write!(
         s,
         r#"<text x="12" y="22" font-size="16" font-weight="bold">{}</text>"#,
-        esc(&scene.title)
+        escape_html(&scene.title)
     );
     text(s, 12.0, 41.0, "start", 11.5, &scene.subtitle);
     let speed = if a.speed == 1.0 {
@@ -633,14 +633,8 @@ fn text(s: &mut String, x: f64, y: f64, anchor: &str, size: f64, t: &str) {
     let _ = write!(
         s,
         r#"<text x="{x:.1}" y="{y:.1}" font-size="{size}" text-anchor="{anchor}">{}</text>"#,
-        esc(t)
+        escape_html(t)
     );
-}
-
-fn esc(t: &str) -> String {
-    t.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 /// A tick label: as many decimals as the tick step needs, a proper minus sign.
@@ -686,16 +680,6 @@ fn nice_up(v: f64) -> f64 {
         }
     }
     10.0 * p
-}
-
-/// `lo`..`hi` widened about its middle to span at least `min`.
-fn at_least(lo: f64, hi: f64, min: f64) -> (f64, f64) {
-    if hi - lo >= min {
-        (lo, hi)
-    } else {
-        let c = 0.5 * (lo + hi);
-        (c - 0.5 * min, c + 0.5 * min)
-    }
 }
 
 fn minmax(v: impl Iterator<Item = f64>) -> (f64, f64) {

@@ -285,3 +285,14 @@ pub fn render_all(
     }
     Ok(out)
 }
+
+/// `lo`..`hi` widened about its middle to span at least `min` (unchanged when it does, or when
+/// `min` is not a positive number).
+pub(super) fn at_least(lo: f64, hi: f64, min: f64) -> (f64, f64) {
+    if min > 0.0 && min.is_finite() && hi - lo < min {
+        let mid = 0.5 * (lo + hi);
+        (mid - 0.5 * min, mid + 0.5 * min)
+    } else {
+        (lo, hi)
+    }
+}

@@ -11,7 +11,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use resvg::{tiny_skia, usvg};
 
-use super::figure::{Figure, FigureError, Marker, Panel, Path3d, Style};
+use super::figure::{at_least, Figure, FigureError, Marker, Panel, Path3d, Style};
 
 /// Font family name under which the embedded DejaVu Sans is registered.
 const FONT: &str = "sans-serif";
@@ -643,16 +643,6 @@ fn dashes(px: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(i32, i32)>> {
         out.push(cur);
     }
     out
-}
-
-/// (lo, hi) widened about its middle to span at least `min`.
-fn at_least(lo: f64, hi: f64, min: f64) -> (f64, f64) {
-    if min > 0.0 && min.is_finite() && hi - lo < min {
-        let mid = 0.5 * (lo + hi);
-        (mid - 0.5 * min, mid + 0.5 * min)
-    } else {
-        (lo, hi)
-    }
 }
 
 /// The ranges `xr`, `yr` with the narrower (for a plot of `px` pixels) widened about its

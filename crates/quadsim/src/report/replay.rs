@@ -537,8 +537,8 @@ pub fn page(scene: &Scene) -> String {
         .replace("/*@DATA@*/", &json)
 }
 
-/// `s` with HTML's special characters escaped.
-fn escape_html(s: &str) -> String {
+/// `s` with the special characters of HTML and XML text escaped.
+pub(super) fn escape_html(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
