@@ -107,6 +107,18 @@ impl Real for f64 {
     }
 }
 
+/// `[f(0), …, f(M − 1)]`: `std::array::from_fn` written as a loop. In the batch kernel LLVM
+/// leaves `from_fn` out of line (`core::array::try_from_fn`, a call per use and the values
+/// through memory); this inlines. The values are the same, computed in the same order.
+#[inline(always)]
+pub fn array<T: Real, const M: usize>(mut f: impl FnMut(usize) -> T) -> [T; M] {
+    let mut r = [T::splat(0.0); M];
+    for (i, v) in r.iter_mut().enumerate() {
+        *v = f(i);
+    }
+    r
+}
+
 /// N values side by side, one per lane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(transparent)]
@@ -135,8 +147,43 @@ pub fn flat<const N: usize>(v: &[Lanes<N>]) -> &[f64] {
 impl<const N: usize> Lanes<N> {
     /// The lanes `f(0), …, f(N − 1)`.
     #[inline(always)]
-    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
-        Lanes(std::array::from_fn(f))
+    pub fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        // A plain loop rather than `std::array::from_fn`, which LLVM leaves out of line
+        // (`core::array::try_from_fn`) in the batch kernel.
+        let mut r = [0.0; N];
+        for (i, v) in r.iter_mut().enumerate() {
+            *v = f(i);
+        }
+        Lanes(r)
+    }
+}
+
+/// A comparison's result per lane, as SIMD compares give it: every bit set where it holds, none
+/// where it does not, so that a selection is one blend instruction, not a branch per lane (as
+/// with a `[bool; N]` mask, which LLVM packs into bytes and unpacks again).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LaneMask<const N: usize>(pub [u64; N]);
+
+impl<const N: usize> LaneMask<N> {
+    /// The mask set where `b` is.
+    #[inline(always)]
+    pub fn from_bools(b: [bool; N]) -> Self {
+        LaneMask(b.map(|b| if b { u64::MAX } else { 0 }))
+    }
+
+    /// Whether lane `i` is set.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> bool {
+        self.0[i] != 0
+    }
+
+    #[inline(always)]
+    fn compare(a: &[f64; N], b: &[f64; N], f: impl Fn(f64, f64) -> bool) -> Self {
+        let mut m = [0u64; N];
+        for (i, v) in m.iter_mut().enumerate() {
+            *v = if f(a[i], b[i]) { u64::MAX } else { 0 };
+        }
+        LaneMask(m)
     }
 }
 
@@ -176,7 +223,7 @@ impl<const N: usize> Neg for Lanes<N> {
 }
 
 impl<const N: usize> Real for Lanes<N> {
-    type Mask = [bool; N];
+    type Mask = LaneMask<N>;
     #[inline(always)]
     fn splat(v: f64) -> Self {
         Lanes([v; N])
@@ -187,31 +234,42 @@ impl<const N: usize> Real for Lanes<N> {
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        Lanes::from_fn(|i| Real::max(self.0[i], o.0[i]))
+        // f64's rule lane by lane: `o` where `o > self`, else `self` (NaN in either: `self`).
+        Real::select(o.gt(self), o, self)
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        Lanes::from_fn(|i| Real::min(self.0[i], o.0[i]))
+        Real::select(self.gt(o), o, self)
     }
     #[inline(always)]
-    fn gt(self, o: Self) -> [bool; N] {
-        std::array::from_fn(|i| self.0[i] > o.0[i])
+    fn gt(self, o: Self) -> LaneMask<N> {
+        LaneMask::compare(&self.0, &o.0, |a, b| a > b)
     }
     #[inline(always)]
-    fn le(self, o: Self) -> [bool; N] {
-        std::array::from_fn(|i| self.0[i] <= o.0[i])
+    fn le(self, o: Self) -> LaneMask<N> {
+        LaneMask::compare(&self.0, &o.0, |a, b| a <= b)
     }
     #[inline(always)]
-    fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
-        std::array::from_fn(|i| a[i] & b[i])
+    fn and(a: LaneMask<N>, b: LaneMask<N>) -> LaneMask<N> {
+        let mut m = a.0;
+        for (v, w) in m.iter_mut().zip(b.0) {
+            *v &= w;
+        }
+        LaneMask(m)
     }
     #[inline(always)]
-    fn any(m: [bool; N]) -> bool {
-        m.iter().fold(false, |a, &b| a | b)
+    fn any(m: LaneMask<N>) -> bool {
+        m.0.iter().fold(0, |a, &b| a | b) != 0
     }
     #[inline(always)]
-    fn select(m: [bool; N], a: Self, b: Self) -> Self {
-        Lanes::from_fn(|i| if m[i] { a.0[i] } else { b.0[i] })
+    fn select(m: LaneMask<N>, a: Self, b: Self) -> Self {
+        // Written as a choice per lane, which LLVM turns into one blend on the compare's mask
+        // (measured faster with AVX2 than the same blend spelt as bitwise and/or).
+        let mut r = [0.0; N];
+        for (i, v) in r.iter_mut().enumerate() {
+            *v = if m.0[i] != 0 { a.0[i] } else { b.0[i] };
+        }
+        Lanes(r)
     }
 }
 
@@ -234,8 +292,8 @@ mod tests {
             assert!(same(Real::max(a, b).0[i], Real::max(x, y)));
             assert!(same(Real::min(a, b).0[i], Real::min(x, y)));
             assert!(same(Real::sqrt(b).0[i], y.sqrt()));
-            assert_eq!(Real::gt(a, b)[i], x > y);
-            assert_eq!(Real::le(a, b)[i], x <= y);
+            assert_eq!(Real::gt(a, b).get(i), x > y);
+            assert_eq!(Real::le(a, b).get(i), x <= y);
         }
         // NaN in self propagates through max and min (a clamp keeps a NaN a NaN).
         assert!(Real::max(f64::NAN, 0.0).is_nan() && Real::min(f64::NAN, 1.0).is_nan());
@@ -244,6 +302,29 @@ mod tests {
         let m = Real::gt(a, b);
         assert_eq!(Real::select(m, a, b).0[..2], [1.5, 3.0]);
         assert!(<Lanes<4> as Real>::any(m));
-        assert!(!<Lanes<4> as Real>::any([false; 4]));
+        assert!(!<Lanes<4> as Real>::any(LaneMask::from_bools([false; 4])));
+        // Selection keeps every bit: −0, NaN payloads, subnormals.
+        let odd = Lanes([-0.0, f64::from_bits(0x7ff8_0000_0000_1234), 5e-324, 1.0]);
+        let other = Lanes([0.0; 4]);
+        let all = LaneMask::from_bools([true; 4]);
+        let none = LaneMask::from_bools([false; 4]);
+        for i in 0..4 {
+            assert_eq!(
+                Real::select(all, odd, other).0[i].to_bits(),
+                odd.0[i].to_bits()
+            );
+            assert_eq!(
+                Real::select(none, other, odd).0[i].to_bits(),
+                odd.0[i].to_bits()
+            );
+        }
+        // max and min by f64's rule where the lanes hold signed zeros and NaN in `other`.
+        let z = Lanes([0.0, -0.0, 1.0, 2.0]);
+        let w = Lanes([-0.0, 0.0, f64::NAN, 3.0]);
+        for i in 0..4 {
+            let (x, y) = (z.0[i], w.0[i]);
+            assert_eq!(Real::max(z, w).0[i].to_bits(), Real::max(x, y).to_bits());
+            assert_eq!(Real::min(z, w).0[i].to_bits(), Real::min(x, y).to_bits());
+        }
     }
 }

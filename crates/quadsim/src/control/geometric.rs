@@ -10,7 +10,7 @@
 //! (clamped at zero) and speeds ω_i = sqrt(F_i/kF), clamped to the motors' speed range.
 
 use super::{Controller, FlatOutput, Observation};
-use crate::lanes::Real;
+use crate::lanes::{array, Real};
 use crate::model::quad3d::{quaternion, rotation, INPUTS, POS, RATES, VEL};
 use crate::model::{Column, Layout, Mixer, Vehicle};
 
@@ -227,7 +227,7 @@ fn norm<T: Real>(a: [T; 3]) -> T {
 #[inline(always)]
 pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let m = c.mass;
-    let mut f_des: [T; 3] = std::array::from_fn(|i| {
+    let mut f_des: [T; 3] = array(|i| {
         let ex = x[POS.start + i] - r.pos[i];
         let ev = x[VEL.start + i] - r.vel[i];
         m * (-(c.kp_pos[i] * ex) - c.kd_pos[i] * ev + r.acc[i])
@@ -242,14 +242,14 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let n = norm(f_des);
     let big = n.gt(tiny);
     let inv_n = T::splat(1.0) / n;
-    let b3_des: [T; 3] = std::array::from_fn(|i| T::select(big, f_des[i] * inv_n, b3[i]));
+    let b3_des: [T; 3] = array(|i| T::select(big, f_des[i] * inv_n, b3[i]));
     let zero = T::splat(0.0);
     let b2_raw = cross(b3_des, [r.yaw_cos, r.yaw_sin, zero]);
     let n2 = norm(b2_raw);
     let big2 = n2.gt(tiny);
     let b1_cur = col(1);
     let inv_n2 = T::splat(1.0) / n2;
-    let b2_des: [T; 3] = std::array::from_fn(|i| T::select(big2, b2_raw[i] * inv_n2, b1_cur[i]));
+    let b2_des: [T; 3] = array(|i| T::select(big2, b2_raw[i] * inv_n2, b1_cur[i]));
     let b1_des = cross(b2_des, b3_des);
     // Columns of R_des. S = R_desᵀ·R; e_R = ½·vee(S − Sᵀ) = ½·(S21 − S12, S02 − S20, S10 − S01).
     let rd = [b1_des, b2_des, b3_des];
@@ -265,7 +265,7 @@ pub fn command<T: Real>(c: &Se3<T>, x: &[T], r: &Target<T>) -> Command<T> {
     let iw = [inertia[0] * w[0], inertia[1] * w[1], inertia[2] * w[2]];
     let gyro = cross(w, iw);
     let moments: [T; 3] =
-        std::array::from_fn(|i| inertia[i] * (-(c.kp_att * e_r[i]) - c.kd_att * e_w[i]) + gyro[i]);
+        array(|i| inertia[i] * (-(c.kp_att * e_r[i]) - c.kd_att * e_w[i]) + gyro[i]);
     let wrench = [thrust, moments[0], moments[1], moments[2]];
     let omega = motor_speeds(&c.to_thrusts, c.inv_k_f, c.omega_min, c.omega_max, &wrench);
     Command {
@@ -288,7 +288,7 @@ pub fn motor_speeds<T: Real>(
     wrench: &[T; 4],
 ) -> [T; 4] {
     let zero = T::splat(0.0);
-    std::array::from_fn(|i| {
+    array(|i| {
         let row = to_thrusts[i];
         let f = (row[0] * wrench[0] + row[1] * wrench[1] + row[2] * wrench[2] + row[3] * wrench[3])
             .max(zero);

@@ -34,7 +34,7 @@ use std::ops::Range;
 
 use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector4};
 
-use crate::lanes::Real;
+use crate::lanes::{array, Real};
 
 use super::aero;
 use super::{Column, Contact, Dynamics, Thrusts, Vehicle};
@@ -448,7 +448,7 @@ pub fn normalize<T: Real>(q: &mut [T]) {
 pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], wind: &[T; 3], dx: &mut [T]) {
     let cmd = omega_cmd.map(|w| w.max(p.omega_min).min(p.omega_max));
     let omega: [T; 4] = if p.motor_lag {
-        let w: [T; 4] = std::array::from_fn(|i| x[MOTORS.start + i]);
+        let w: [T; 4] = array(|i| x[MOTORS.start + i]);
         for i in 0..4 {
             dx[MOTORS.start + i] = (cmd[i] - w[i]) * p.inv_tau_m;
         }
@@ -488,8 +488,7 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], wind: &[T; 3], 
         // The body airspeed Rᵀ·(v − wind).
         let v0 = VEL.start;
         let va = [x[v0] - wind[0], x[v0 + 1] - wind[1], x[v0 + 2] - wind[2]];
-        let vb: [T; 3] =
-            std::array::from_fn(|j| r[0][j] * va[0] + r[1][j] * va[1] + r[2][j] * va[2]);
+        let vb: [T; 3] = array(|j| r[0][j] * va[0] + r[1][j] * va[1] + r[2][j] * va[2]);
         if p.drag_on {
             for j in 0..3 {
                 fb[j] = fb[j] - p.drag[j] * vb[j];
@@ -501,8 +500,7 @@ pub fn deriv<T: Real>(p: &Plant<T>, x: &[T], omega_cmd: &[T; 4], wind: &[T; 3], 
             [tx, ty, tz] = tb;
         }
     }
-    let acc: [T; 3] =
-        std::array::from_fn(|i| (r[i][0] * fb[0] + r[i][1] * fb[1] + r[i][2] * fb[2]) * p.inv_mass);
+    let acc: [T; 3] = array(|i| (r[i][0] * fb[0] + r[i][1] * fb[1] + r[i][2] * fb[2]) * p.inv_mass);
     let acc = [acc[0], acc[1], acc[2] - p.g];
     for i in 0..3 {
         dx[POS.start + i] = x[VEL.start + i];

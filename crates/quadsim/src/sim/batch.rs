@@ -9,11 +9,12 @@
 //! each recorded row goes to a callback. Nothing is allocated per step or per tick.
 //!
 //! The instruction set is chosen at run time: AVX2 with 4 lanes where the CPU has it, else the
-//! target's baseline (SSE2 on x86-64) with 4 lanes. AVX-512 with 8 lanes is there on request
-//! ([`Width::Avx512`]); on the AMD EPYC (Zen 4) this was measured on it is 25–30 % slower than
-//! AVX2 (`QS_WIDTH=avx512|avx2|baseline cargo run --release -p quadsim --example bench_cases --
-//! batch`: 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core; with AVX-512 the
-//! compiler moves lanes with gathers and scatters, which that CPU runs slowly).
+//! target's baseline (SSE2 on x86-64) with 4 lanes. AVX-512 with 8 lanes (F, DQ and VL) is
+//! there on request ([`Width::Avx512`]); it is slower than AVX2 on both CPUs it was measured on
+//! (`QS_WIDTH=avx512|avx2|baseline cargo run --release -p quadsim --example bench_cases --
+//! batch`): on an AMD EPYC (Zen 4) 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core,
+//! on the Xeon of bench/RESULTS.md 1.2–1.3·10^7 against 2.2–2.6·10^7 (the compiler moves
+//! eight-lane values with gathers and scatters).
 
 use super::{check_timing, check_x0, euler_steps, Extras, Flight, Method, SimError};
 use crate::control::geometric::{command, Se3, Target};
@@ -144,7 +145,10 @@ impl Width {
 
 fn has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
+    if std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512dq")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+    {
         return true;
     }
     false
@@ -297,7 +301,7 @@ impl<F: FnMut(usize, f64, &[f64], &[f64; 4])> Emit for F {}
 
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn group_avx512(g: &mut Group<'_, '_>, m: &Method, emit: &mut impl Emit, ok: &mut [bool]) {
     fly_group::<8>(g, m, emit, ok)
 }
@@ -397,7 +401,7 @@ fn fly_lanes<const N: usize, const D: usize>(
     let mut record = |live: &[bool; N], t: f64, x: &[Lanes<N>; D], u: &[Lanes<N>; 4]| {
         for (lane, &l) in live.iter().enumerate() {
             if l {
-                let row: [f64; D] = std::array::from_fn(|j| x[j].0[lane]);
+                let row: [f64; D] = crate::lanes::array(|j| x[j].0[lane]);
                 emit(lane, t, &row, &u.map(|v| v.0[lane]));
             }
         }

@@ -514,9 +514,10 @@ fn group<const N: usize, const D: usize>(
                     *b |= !c.is_finite();
                 }
             }
-            if <Lanes<N> as Real>::any(bad) {
+            if bad.iter().any(|&b| b) {
+                let m = crate::lanes::LaneMask::from_bools(bad);
                 for (xi, bi) in x.iter_mut().zip(&before) {
-                    *xi = Real::select(bad, *bi, *xi);
+                    *xi = Real::select(m, *bi, *xi);
                 }
                 dead = bad;
             }
