@@ -278,6 +278,12 @@ pub struct MetricsAcc<'a> {
     lowest_cos: f64,
     sat: f64,
     finite: bool,
+    /// The scenario's model (asked once: `Scenario::kind` goes through the controller).
+    kind: ModelKind,
+    /// A command at or above this is at its upper limit (the motor speed for 3D, the thrust
+    /// for 1D and 2D), at or below `sat_lo` at its lower one.
+    sat_hi: f64,
+    sat_lo: f64,
 }
 
 impl<'a> MetricsAcc<'a> {
@@ -295,12 +301,23 @@ impl<'a> MetricsAcc<'a> {
             lowest_cos: 1.0,
             sat: 0.0,
             finite: true,
+            kind: s.kind(),
+            sat_hi: match s.kind() {
+                ModelKind::Quad3d => s.vehicle.omega_max * (1.0 - 1e-12),
+                ModelKind::Quad1d => {
+                    4.0 * s.vehicle.motor_thrust(s.vehicle.omega_max) * (1.0 - 1e-12)
+                }
+                ModelKind::Quad2d => s.vehicle.motor_thrust(s.vehicle.omega_max) * (1.0 - 1e-12),
+            },
+            sat_lo: match s.kind() {
+                ModelKind::Quad3d => s.vehicle.omega_min,
+                _ => 0.0,
+            },
         }
     }
 
     /// Adds the row at time `t`: state `x`, recorded inputs `u` (empty open loop).
     pub fn push(&mut self, t: f64, x: &[f64], u: &[f64]) {
-        let s = self.s;
         // v·0 is ±0 for a finite v and NaN otherwise: sums (four independent ones, not a chain
         // of dependent additions) instead of a branch per value.
         let mut zero = [0.0f64; 4];
@@ -325,7 +342,7 @@ impl<'a> MetricsAcc<'a> {
                 self.sat += t - t0;
             }
         }
-        let kind = s.kind();
+        let kind = self.kind;
         let p = position(kind, x);
         // The squared distance (its root is taken once, for the final error).
         let d2 = self.reference.as_ref().map(|r| {
@@ -350,20 +367,15 @@ impl<'a> MetricsAcc<'a> {
                 self.lowest_cos = self.lowest_cos.min(c);
             }
         }
-        let (lo, hi) = (s.vehicle.omega_min, s.vehicle.omega_max);
+        let (lo, hi) = (self.sat_lo, self.sat_hi);
         let limit = !u.is_empty()
             && match kind {
                 // The commanded motor speeds, recorded first (the Crazyflie PID records more).
-                ModelKind::Quad3d => u
-                    .iter()
-                    .take(4)
-                    .any(|w| *w >= hi * (1.0 - 1e-12) || *w <= lo),
-                ModelKind::Quad1d => {
-                    u[0] >= 4.0 * s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || u[0] <= 0.0
-                }
-                ModelKind::Quad2d => u
-                    .iter()
-                    .any(|f| *f >= s.vehicle.motor_thrust(hi) * (1.0 - 1e-12) || *f <= 0.0),
+                ModelKind::Quad3d => u.iter().take(4).any(|w| *w >= hi || *w <= lo),
+                // The collective thrust.
+                ModelKind::Quad1d => u[0] >= hi || u[0] <= lo,
+                // The per-motor thrusts.
+                ModelKind::Quad2d => u.iter().any(|f| *f >= hi || *f <= lo),
             };
         self.last = (t, d2, limit);
         self.rows += 1;
