@@ -450,6 +450,33 @@ mod tests {
     use super::*;
 
     #[test]
+    fn saturation_is_the_time_a_command_spends_at_a_motor_limit_in_1d_and_2d() {
+        // The 1D input is the collective thrust (four motors), the 2D one the thrust per
+        // motor: at the top limit at k_f·ω_max² (four times that in 1D), at the bottom at 0.
+        for (kind, n, controller) in [("1d", 1, "altitude"), ("2d", 2, "planar")] {
+            let text = format!(
+                "[model]\nkind = \"{kind}\"\n[solver]\nmethod = \"rk4\"\ndt = 0.01\n\
+                 [controller]\nkind = \"{controller}\"\n[mission]\n\
+                 waypoints = [{{ position = [0.0, 0.0, 1.0], hold = 3.0 }}]\n"
+            );
+            let s = quadsim::scenario::parse(&text, std::path::Path::new("m.toml")).unwrap();
+            let v = &s.vehicle;
+            let top = v.k_f * v.omega_max * v.omega_max * if n == 1 { 4.0 } else { 1.0 };
+            let x = vec![0.0; 6];
+            let mut acc = MetricsAcc::new(&s);
+            // At the top for 0.5 s, between the limits for 1 s, at zero (the bottom) for 0.25 s,
+            // then between them for 0.75 s: 0.75 s at a limit. Just below the top is not at it.
+            acc.push(0.0, &x, &vec![top; n]);
+            acc.push(0.5, &x, &vec![0.999 * top; n]);
+            acc.push(1.5, &x, &vec![0.0; n]);
+            acc.push(1.75, &x, &vec![0.5 * top; n]);
+            acc.push(2.5, &x, &vec![0.5 * top; n]);
+            let m = acc.finish();
+            assert_eq!(m.saturation_time, 0.75, "{kind}: {m:?}");
+        }
+    }
+
+    #[test]
     fn metrics_follow_their_definitions_and_a_non_finite_row_is_a_crash() {
         let text = "[model]\nkind = \"3d\"\n[solver]\nmethod = \"rk4\"\ndt = 0.01\n\
                     [controller]\nkind = \"geometric\"\n[mission]\n\
