@@ -363,29 +363,19 @@ fn normalise(q: [f64; 4]) -> [f64; 4] {
     }
 }
 
-/// `v` rotated by the unit quaternion `q` (w, x, y, z): q·v·q*.
+/// `v` rotated by the unit quaternion `q` (w, x, y, z), body → world: the 3D model's rotation
+/// matrix ([`crate::model::quad3d::rotation`]) times `v`.
 pub fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-    let [w, x, y, z] = q;
-    // t = 2·(q_vec × v); v' = v + w·t + q_vec × t
-    let t = [
-        2.0 * (y * v[2] - z * v[1]),
-        2.0 * (z * v[0] - x * v[2]),
-        2.0 * (x * v[1] - y * v[0]),
-    ];
-    [
-        v[0] + w * t[0] + (y * t[2] - z * t[1]),
-        v[1] + w * t[1] + (z * t[0] - x * t[2]),
-        v[2] + w * t[2] + (x * t[1] - y * t[0]),
-    ]
+    let r = crate::model::quad3d::rotation(&q);
+    std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
 }
 
-/// Roll, pitch, yaw [rad] (Z-Y-X Tait–Bryan angles) of the unit quaternion `q`, body → world.
+/// Roll, pitch, yaw [rad] (Z-Y-X Tait–Bryan angles) of the unit quaternion `q`, body → world,
+/// as the 3D model gives them ([`crate::model::Quad3d::euler_angles`]).
 pub fn euler_zyx(q: [f64; 4]) -> [f64; 3] {
-    let [w, x, y, z] = q;
-    let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
-    let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
-    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
-    [roll, pitch, yaw]
+    let mut x = [0.0; crate::model::quad3d::RIGID_DIM];
+    x[crate::model::quad3d::QUAT].copy_from_slice(&q);
+    crate::model::Quad3d::euler_angles(&x)
 }
 
 /// The template of the replay page.
