@@ -19,7 +19,7 @@
 use super::{check_timing, check_x0, euler_steps, Extras, Flight, Method, SimError};
 use crate::control::geometric::{command, Se3, Target};
 use crate::control::{Geometric, Timing};
-use crate::lanes::{flat, flat_mut, Lanes, Real};
+use crate::lanes::{Lanes, Real};
 use crate::model::quad3d::{deriv, normalize, Plant, CONTACT, QUAT};
 use crate::model::{Dynamics, Ground, Quad3d};
 use crate::reference::Reference;
@@ -206,7 +206,161 @@ pub fn simulate_3d_batch_with(
     flights: &[Flight3d],
     extras: &mut [Extras],
     method: &Method,
-    mut row: impl FnMut(usize, f64, &[f64], &[f64; 4]),
+    row: impl FnMut(usize, f64, &[f64], &[f64; 4]),
+    stream: impl FnMut(usize, &'static str, f64, &[f64]),
+) -> Result<Vec<bool>, BatchError> {
+    batch_lanes(width, flights, extras, method, &mut PerFlight(row), stream)
+}
+
+/// [`simulate_3d_batch_in`] with the rows handed over a group of lanes at a time
+/// ([`LaneRows`]) rather than flight by flight: for consumers that reduce rows (metrics)
+/// in lanes, without copying each lane's row out.
+pub fn simulate_3d_batch_rows(
+    width: Width,
+    flights: &[Flight3d],
+    method: &Method,
+    rows: &mut impl LaneRows,
+) -> Result<Vec<bool>, BatchError> {
+    batch_lanes(width, flights, &mut [], method, rows, |_, _, _, _| {})
+}
+
+/// Where the rows of a group of flights flown side by side go, all lanes at once.
+pub trait LaneRows {
+    /// The row at time `t` of each of the flights `first..first + N`, one per lane: state
+    /// `x`, commanded motor speeds `u`. `live[l]` says whether lane `l` holds a row
+    /// [`fly`](super::fly) records (lanes past the last flight repeat it, and a flight's rows
+    /// stop once its state is no longer finite); other lanes hold numbers to ignore. Rows come
+    /// in time order for each group, and the groups one after another (`first` = 0, N, 2N, …).
+    fn rows<const N: usize, const D: usize>(
+        &mut self,
+        first: usize,
+        live: &[bool; N],
+        t: f64,
+        x: &[Lanes<N>; D],
+        u: &[Lanes<N>; 4],
+    );
+}
+
+/// A per-flight row callback `row(i, t, x, u)` as [`LaneRows`]: each live lane's row copied
+/// out.
+struct PerFlight<F>(F);
+
+impl<F: FnMut(usize, f64, &[f64], &[f64; 4])> LaneRows for PerFlight<F> {
+    #[inline(always)]
+    fn rows<const N: usize, const D: usize>(
+        &mut self,
+        first: usize,
+        live: &[bool; N],
+        t: f64,
+        x: &[Lanes<N>; D],
+        u: &[Lanes<N>; 4],
+    ) {
+        for (lane, &l) in live.iter().enumerate() {
+            if l {
+                let mut row = [0.0; D];
+                for (r, v) in row.iter_mut().zip(x) {
+                    *r = v.0[lane];
+                }
+                let mut ul = [0.0; 4];
+                for (r, v) in ul.iter_mut().zip(u) {
+                    *r = v.0[lane];
+                }
+                (self.0)(first + lane, t, &row, &ul);
+            }
+        }
+    }
+}
+
+/// How a group's rows leave the kernel: through one call that is never inlined, compiled
+/// for the kernel's instructions (`I`). Inlined, a consumer's code (the sweep's metrics) made
+/// the kernel function so large that LLVM left the controller's helpers out of line, compiled
+/// for the baseline instructions (8 % more instructions per sweep); a closure around the call
+/// would itself be compiled for the baseline instructions.
+pub(crate) struct Rows<'r, R, I> {
+    rows: &'r mut R,
+    isa: std::marker::PhantomData<I>,
+}
+
+impl<'r, R: LaneRows, I> Rows<'r, R, I> {
+    fn new(rows: &'r mut R) -> Self {
+        Rows {
+            rows,
+            isa: std::marker::PhantomData,
+        }
+    }
+}
+
+/// The kernel's side of [`Rows`].
+pub(crate) trait Handoff {
+    /// [`LaneRows::rows`], out of line.
+    fn hand<const N: usize, const D: usize>(
+        &mut self,
+        first: usize,
+        live: &[bool; N],
+        t: f64,
+        x: &[Lanes<N>; D],
+        u: &[Lanes<N>; 4],
+    );
+}
+
+/// The target's baseline instructions.
+pub(crate) struct Baseline;
+/// AVX2 (the kernel runs it only where the CPU has it).
+pub(crate) struct Avx2;
+/// AVX-512F, DQ and VL (likewise).
+pub(crate) struct Avx512;
+
+/// [`Handoff`] for `Rows<_, $isa>`: the call out of line, compiled with `$features` (none:
+/// the baseline).
+macro_rules! handoff {
+    ($isa:ty $(, $features:literal)?) => {
+        impl<R: LaneRows> Handoff for Rows<'_, R, $isa> {
+            #[inline(always)]
+            fn hand<const N: usize, const D: usize>(
+                &mut self,
+                first: usize,
+                live: &[bool; N],
+                t: f64,
+                x: &[Lanes<N>; D],
+                u: &[Lanes<N>; 4],
+            ) {
+                #[inline(never)]
+                #[allow(unsafe_code)]
+                $(#[target_feature(enable = $features)])?
+                unsafe fn out_of_line<R: LaneRows, const N: usize, const D: usize>(
+                    rows: &mut R,
+                    first: usize,
+                    live: &[bool; N],
+                    t: f64,
+                    x: &[Lanes<N>; D],
+                    u: &[Lanes<N>; 4],
+                ) {
+                    rows.rows(first, live, t, x, u)
+                }
+                // SAFETY: a `Rows<_, Avx2>` or `Rows<_, Avx512>` is made only where the CPU
+                // was found to have those instructions (`Width::isa`); the baseline needs
+                // nothing.
+                #[allow(unsafe_code)]
+                unsafe {
+                    out_of_line(self.rows, first, live, t, x, u)
+                }
+            }
+        }
+    };
+}
+handoff!(Baseline);
+#[cfg(target_arch = "x86_64")]
+handoff!(Avx2, "avx2");
+#[cfg(target_arch = "x86_64")]
+handoff!(Avx512, "avx512f,avx512dq,avx512vl");
+
+/// The batch runner behind the public entry points.
+fn batch_lanes(
+    width: Width,
+    flights: &[Flight3d],
+    extras: &mut [Extras],
+    method: &Method,
+    rows: &mut impl LaneRows,
     mut stream: impl FnMut(usize, &'static str, f64, &[f64]),
 ) -> Result<Vec<bool>, BatchError> {
     batchable(flights, method)?;
@@ -218,7 +372,6 @@ pub fn simulate_3d_batch_with(
     let (n, avx512, avx2) = (isa.lanes(), isa == Isa::Avx512, isa == Isa::Avx2);
     for (k, group) in flights.chunks(n).enumerate() {
         let first = k * n;
-        let mut emit = |lane: usize, t: f64, x: &[f64], u: &[f64; 4]| row(first + lane, t, x, u);
         let mut sink =
             |lane: usize, name: &'static str, t: f64, v: &[f64]| stream(first + lane, name, t, v);
         let ex: &mut [Extras] = if extras.is_empty() {
@@ -228,6 +381,7 @@ pub fn simulate_3d_batch_with(
         };
         let done = &mut ok[first..first + group.len()];
         let mut g = Group {
+            first,
             flights: group,
             extras: ex,
             sink: &mut sink,
@@ -237,7 +391,7 @@ pub fn simulate_3d_batch_with(
             // SAFETY: AVX-512F was detected on this CPU (`has_avx512`).
             #[allow(unsafe_code)]
             unsafe {
-                group_avx512(&mut g, method, &mut emit, done)
+                group_avx512(&mut g, method, &mut Rows::<_, Avx512>::new(rows), done)
             };
             continue;
         }
@@ -246,12 +400,12 @@ pub fn simulate_3d_batch_with(
             // SAFETY: AVX2 was detected on this CPU (`has_avx2`).
             #[allow(unsafe_code)]
             unsafe {
-                group_avx2(&mut g, method, &mut emit, done)
+                group_avx2(&mut g, method, &mut Rows::<_, Avx2>::new(rows), done)
             };
             continue;
         }
         let _ = (avx512, avx2);
-        fly_group::<4>(&mut g, method, &mut emit, done);
+        fly_group::<4>(&mut g, method, &mut Rows::<_, Baseline>::new(rows), done);
     }
     Ok(ok)
 }
@@ -290,27 +444,35 @@ fn check_extras(flights: &[Flight3d], extras: &[Extras]) -> Result<(), BatchErro
 
 /// One group of flights, their extras (none, or one per flight) and where their streams go.
 pub(crate) struct Group<'a, 'b> {
+    /// The index of the group's first flight.
+    first: usize,
     flights: &'a [Flight3d],
     extras: &'a mut [Extras],
     sink: StreamSink<'b>,
 }
 
-/// Where rows go: `emit(lane, t, x, u)` (generic, so that the consumer inlines into the loop).
-pub trait Emit: FnMut(usize, f64, &[f64], &[f64; 4]) {}
-impl<F: FnMut(usize, f64, &[f64], &[f64; 4])> Emit for F {}
-
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-unsafe fn group_avx512(g: &mut Group<'_, '_>, m: &Method, emit: &mut impl Emit, ok: &mut [bool]) {
-    fly_group::<8>(g, m, emit, ok)
+unsafe fn group_avx512<R: LaneRows>(
+    g: &mut Group<'_, '_>,
+    m: &Method,
+    rows: &mut Rows<'_, R, Avx512>,
+    ok: &mut [bool],
+) {
+    fly_group::<8>(g, m, rows, ok)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 #[target_feature(enable = "avx2")]
-unsafe fn group_avx2(g: &mut Group<'_, '_>, m: &Method, emit: &mut impl Emit, ok: &mut [bool]) {
-    fly_group::<4>(g, m, emit, ok)
+unsafe fn group_avx2<R: LaneRows>(
+    g: &mut Group<'_, '_>,
+    m: &Method,
+    rows: &mut Rows<'_, R, Avx2>,
+    ok: &mut [bool],
+) {
+    fly_group::<4>(g, m, rows, ok)
 }
 
 /// Lane `i` of each flight's value `f`; lanes past the group repeat its last flight.
@@ -325,14 +487,14 @@ pub(crate) fn gather<const N: usize, S>(items: &[S], f: impl Fn(&S) -> f64) -> L
 fn fly_group<const N: usize>(
     g: &mut Group<'_, '_>,
     method: &Method,
-    emit: &mut impl Emit,
+    rows: &mut impl Handoff,
     ok: &mut [bool],
 ) {
     use crate::model::quad3d::{FULL_DIM, RIGID_DIM};
     if g.flights[0].model.motor_dynamics() {
-        fly_lanes::<N, FULL_DIM>(g, method, emit, ok)
+        fly_lanes::<N, FULL_DIM>(g, method, rows, ok)
     } else {
-        fly_lanes::<N, RIGID_DIM>(g, method, emit, ok)
+        fly_lanes::<N, RIGID_DIM>(g, method, rows, ok)
     }
 }
 
@@ -341,7 +503,7 @@ fn fly_group<const N: usize>(
 fn fly_lanes<const N: usize, const D: usize>(
     g: &mut Group<'_, '_>,
     method: &Method,
-    emit: &mut impl Emit,
+    rows: &mut impl Handoff,
     ok: &mut [bool],
 ) {
     let flights = g.flights;
@@ -398,14 +560,7 @@ fn fly_lanes<const N: usize, const D: usize>(
     };
     let mut live = [false; N];
     live[..count].fill(true);
-    let mut record = |live: &[bool; N], t: f64, x: &[Lanes<N>; D], u: &[Lanes<N>; 4]| {
-        for (lane, &l) in live.iter().enumerate() {
-            if l {
-                let row: [f64; D] = crate::lanes::array(|j| x[j].0[lane]);
-                emit(lane, t, &row, &u.map(|v| v.0[lane]));
-            }
-        }
-    };
+    let first = g.first;
     let mut work = Rk4Work::new();
     // Each lane's wind, held through the tick (zero without one).
     let mut wind = [Lanes::<N>::splat(0.0); 3];
@@ -432,7 +587,7 @@ fn fly_lanes<const N: usize, const D: usize>(
                 command(&ctrl, &x, &target).omega
             };
             // Every tick is a row (as in `fly`).
-            record(&live, t, &x, &u);
+            rows.hand(first, &live, t, &x, &u);
             let t1 = if k + 1 == ticks {
                 end
             } else {
@@ -449,16 +604,12 @@ fn fly_lanes<const N: usize, const D: usize>(
                 project(&plant, &mut x);
             }
             // A flight whose state is no longer finite has failed (its derivative was not).
-            let mut bad = [false; N];
-            for v in &x {
-                for (b, c) in bad.iter_mut().zip(v.0) {
-                    *b |= !c.is_finite();
-                }
-            }
-            for lane in 0..count {
-                if live[lane] && bad[lane] {
-                    live[lane] = false;
-                    ok[lane] = false;
+            if let Some(bad) = non_finite(&x) {
+                for lane in 0..count {
+                    if live[lane] && bad.get(lane) {
+                        live[lane] = false;
+                        ok[lane] = false;
+                    }
                 }
             }
             t = t1;
@@ -467,9 +618,31 @@ fn fly_lanes<const N: usize, const D: usize>(
             let target = targets(seg, end);
             // The last row's command from the true state, as in `fly_with`.
             let u = command(&ctrl, &x, &target).omega;
-            record(&live, end, &x, &u);
+            rows.hand(first, &live, end, &x, &u);
         }
     }
+}
+
+/// The lanes in which some element of `x` is infinite or NaN, or `None` where every lane is
+/// finite. Vector arithmetic rather than a test per value: v − v is 0 for a finite v and NaN
+/// for an infinite or NaN one, so the sum of those differences is NaN exactly in the lanes to
+/// flag (the sum of zeros is 0; NaN + anything is NaN), and the sum of the lanes is NaN
+/// exactly when some lane is: one scalar test in the common case.
+#[inline(always)]
+pub(crate) fn non_finite<const N: usize, const D: usize>(
+    x: &[Lanes<N>; D],
+) -> Option<crate::lanes::LaneMask<N>> {
+    let mut acc = Lanes::<N>::splat(0.0);
+    for v in x {
+        // Deliberately v − v: 0 exactly where v is finite (clippy sees only equal operands).
+        #[allow(clippy::eq_op)]
+        let d = *v - *v;
+        acc = acc + d;
+    }
+    if !acc.0.iter().fold(0.0, |s, &v| s + v).is_nan() {
+        return None;
+    }
+    Some(crate::lanes::LaneMask::from_bools(acc.0.map(f64::is_nan)))
 }
 
 /// The extras of a group in lanes: per-lane winds, sensors and estimators (scalar, lane by
@@ -696,12 +869,17 @@ impl<const N: usize, const D: usize> Rk4Work<N, D> {
     }
 }
 
-/// y = x + a·k, element by element.
+/// y = x + a·k, element by element (`k·a` is `a·k` bit for bit: IEEE multiplication
+/// commutes). A loop over whole lanes: each element is one vector operation.
 #[inline(always)]
-fn axpy<const N: usize>(y: &mut [Lanes<N>], x: &[Lanes<N>], a: f64, k: &[Lanes<N>]) {
-    let (x, k) = (flat(x), flat(k));
-    for (i, yi) in flat_mut(y).iter_mut().enumerate() {
-        *yi = x[i] + a * k[i];
+fn axpy<const N: usize, const D: usize>(
+    y: &mut [Lanes<N>; D],
+    x: &[Lanes<N>; D],
+    a: f64,
+    k: &[Lanes<N>; D],
+) {
+    for i in 0..D {
+        y[i] = x[i] + k[i] * a;
     }
 }
 
@@ -731,8 +909,8 @@ pub(crate) fn euler_step<const N: usize, const D: usize>(
 ) {
     let k1 = &mut w.k[0];
     rhs(p, x, u, wind, k1);
-    for (xi, ki) in flat_mut(x).iter_mut().zip(flat(k1)) {
-        *xi += h * ki;
+    for i in 0..D {
+        x[i] = x[i] + k1[i] * h;
     }
 }
 
@@ -759,9 +937,10 @@ pub(crate) fn rk4_step<const N: usize, const D: usize>(
     axpy(ys, x, h, k3);
     rhs(p, ys, u, wind, k4);
     let sixth = h / 6.0;
-    let (a, b, c, d) = (flat(k1), flat(k2), flat(k3), flat(k4));
-    for (i, xi) in flat_mut(x).iter_mut().enumerate() {
-        *xi += sixth * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
+    // x + (h/6)·(k1 + 2·(k2 + k3) + k4), the operations of `quadsim_ode::rk4_step` in its
+    // order (products with a scalar commute bit for bit).
+    for i in 0..D {
+        x[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
     }
 }
 
@@ -787,6 +966,46 @@ mod tests {
     use super::*;
     use crate::model::quad3d::FULL_DIM;
     use crate::model::{Layout, Vehicle};
+
+    #[test]
+    fn non_finite_flags_exactly_the_lanes_with_an_infinite_or_nan_value() {
+        // Against f64::is_finite, value by value: extreme finite values (the largest, the
+        // smallest subnormal, −0) are finite; +∞, −∞ and NaN anywhere flag their lane only.
+        let specials = [
+            f64::MAX,
+            -f64::MAX,
+            5e-324,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1.0,
+        ];
+        let mut seed = 0x9e37_79b9_u64;
+        for case in 0..200 {
+            let x: [Lanes<4>; 17] = std::array::from_fn(|_| {
+                Lanes::from_fn(|_| {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    // Mostly finite values, so that many cases have no bad lane at all.
+                    let pick = (seed >> 33) as usize % 64;
+                    specials.get(pick).copied().unwrap_or(pick as f64 - 30.0)
+                })
+            });
+            let want: [bool; 4] = std::array::from_fn(|l| x.iter().any(|v| !v.0[l].is_finite()));
+            let got = non_finite(&x);
+            match got {
+                None => assert_eq!(want, [false; 4], "case {case}"),
+                Some(m) => {
+                    assert!(want.contains(&true), "case {case}");
+                    for (l, &w) in want.iter().enumerate() {
+                        assert_eq!(m.get(l), w, "case {case}, lane {l}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn lane_steps_pass_each_lane_s_wind_to_every_stage() {

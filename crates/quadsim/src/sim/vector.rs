@@ -28,7 +28,7 @@
 //! randomisation of mass, inertia, kF, τm…), gathered into lanes per group; the inner loops
 //! all believe the nominal vehicle. Nothing is allocated per step.
 
-use super::batch::{plant_lanes, project, rk4_step, Isa, Rk4Work, Width};
+use super::batch::{non_finite, plant_lanes, project, rk4_step, Isa, Rk4Work, Width};
 use super::euler_steps;
 use crate::control::inner::{track, ActionLevel, Inner, InnerGains, Setpoint};
 use crate::lanes::{Lanes, Real};
@@ -509,9 +509,9 @@ fn group<const N: usize, const D: usize>(
             rk4_step(&plant, &mut x, &u, &wind, h, work);
             project(&plant, &mut x);
             let mut bad = dead;
-            for v in &x {
-                for (b, c) in bad.iter_mut().zip(v.0) {
-                    *b |= !c.is_finite();
+            if let Some(m) = non_finite(&x) {
+                for (l, b) in bad.iter_mut().enumerate() {
+                    *b |= m.get(l);
                 }
             }
             if bad.iter().any(|&b| b) {
