@@ -1,9 +1,11 @@
 //! What a flight achieved: the metrics a sweep's summary reports per sample, accumulated row by
 //! row so that batched flights need no trajectory.
 
+use quadsim::lanes::{LaneMask, Lanes, Real};
 use quadsim::model::quad3d::{quaternion, rotation};
 use quadsim::reference::Reference;
 use quadsim::scenario::{ModelKind, Scenario};
+use quadsim::sim::batch::LaneRows;
 use quadsim::trajectory::Trajectory;
 
 /// What a flight achieved.
@@ -427,6 +429,236 @@ impl<'a> MetricsAcc<'a> {
     }
 }
 
+/// The metrics of closed-loop 3D flights flown side by side ([`simulate_3d_batch_rows`]),
+/// accumulated in SIMD lanes as the batch hands over a group's rows: lane by lane the very
+/// operations of [`MetricsAcc::push`] in its order (so the same bits), without copying each
+/// lane's row out of the lanes. The per-flight sums live in arrays with one entry per flight
+/// (padded to whole groups), loaded and stored a group at a time.
+///
+/// [`simulate_3d_batch_rows`]: quadsim::sim::batch::simulate_3d_batch_rows
+pub struct LaneMetrics<'a> {
+    /// One accumulator per flight, which [`LaneMetrics::finish`] fills from the lanes.
+    accs: Vec<MetricsAcc<'a>>,
+    /// Every flight's reference (`Some` when they all share it: evaluated once per row).
+    shared: Option<Reference>,
+    /// Each flight's reference (used when they differ).
+    references: Vec<Reference>,
+    // Per flight (padded), as in `MetricsAcc`: Σ d²·Δt, the settling time, the lowest
+    // body-z vertical component, the saturated time, the last row's d² and whether its
+    // command was at a limit (1 or 0), and Σ v·0 over every state value (NaN once one is not
+    // finite).
+    sum: Vec<f64>,
+    settle: Vec<f64>,
+    lowest_cos: Vec<f64>,
+    sat: Vec<f64>,
+    d2: Vec<f64>,
+    limit: Vec<f64>,
+    zero: Vec<f64>,
+    /// Per flight: rows pushed, the first and the last row's time (shared by a group).
+    times: Vec<(usize, f64, f64)>,
+    /// The group being flown: its first flight, rows so far, first and last row times.
+    group: (usize, usize, f64, f64),
+    sat_hi: f64,
+    sat_lo: f64,
+}
+
+/// The lanes `first..first + N` of `v`.
+#[inline(always)]
+fn load<const N: usize>(v: &[f64], first: usize) -> Lanes<N> {
+    let mut r = [0.0; N];
+    r.copy_from_slice(&v[first..first + N]);
+    Lanes(r)
+}
+
+/// Stores `x` into the lanes `first..first + N` of `v`.
+#[inline(always)]
+fn store<const N: usize>(v: &mut [f64], first: usize, x: Lanes<N>) {
+    v[first..first + N].copy_from_slice(&x.0);
+}
+
+impl<'a> LaneMetrics<'a> {
+    /// Accumulators for the flights of `scenarios` (closed-loop 3D ones, one per flight, in
+    /// the batch's order); `None` when one is not (the rows then go to [`MetricsAcc::push`]).
+    pub fn new(scenarios: &[&'a Scenario]) -> Option<Self> {
+        let accs: Vec<MetricsAcc> = scenarios.iter().map(|s| MetricsAcc::new(s)).collect();
+        let first = accs.first()?;
+        if accs
+            .iter()
+            .any(|a| a.kind != ModelKind::Quad3d || a.reference.is_none())
+        {
+            return None;
+        }
+        let references: Vec<Reference> = accs.iter().filter_map(|a| a.reference.clone()).collect();
+        let shared = references
+            .iter()
+            .all(|r| *r == references[0])
+            .then(|| references[0].clone());
+        let (sat_hi, sat_lo) = (first.sat_hi, first.sat_lo);
+        if accs
+            .iter()
+            .any(|a| a.sat_hi != sat_hi || a.sat_lo != sat_lo)
+        {
+            return None;
+        }
+        // Whole groups of up to 8 lanes (the most the batch uses); `rows` grows them if a
+        // wider group ever comes.
+        let n = accs.len().next_multiple_of(8);
+        Some(LaneMetrics {
+            shared,
+            references,
+            sum: vec![0.0; n],
+            settle: vec![0.0; n],
+            lowest_cos: vec![1.0; n],
+            sat: vec![0.0; n],
+            d2: vec![0.0; n],
+            limit: vec![0.0; n],
+            zero: vec![0.0; n],
+            times: vec![(0, 0.0, 0.0); n],
+            group: (0, 0, 0.0, 0.0),
+            sat_hi,
+            sat_lo,
+            accs,
+        })
+    }
+
+    /// Records the finished group's row count and times with its flights.
+    fn close_group(&mut self, lanes: usize) {
+        let (first, rows, t0, t1) = self.group;
+        let end = (first + lanes).min(self.times.len());
+        for v in &mut self.times[first..end] {
+            *v = (rows, t0, t1);
+        }
+    }
+
+    /// Each flight's accumulator, its sums taken from the lanes.
+    pub fn finish(mut self) -> Vec<MetricsAcc<'a>> {
+        self.close_group(self.times.len());
+        for (i, a) in self.accs.iter_mut().enumerate() {
+            let (rows, first_t, last_t) = self.times[i];
+            a.rows = rows;
+            a.first_t = first_t;
+            a.last = (last_t, Some(self.d2[i]), self.limit[i] != 0.0);
+            a.sum = self.sum[i];
+            a.settle = self.settle[i];
+            a.lowest_cos = self.lowest_cos[i];
+            a.sat = self.sat[i];
+            a.finite = !self.zero[i].is_nan();
+        }
+        self.accs
+    }
+}
+
+impl LaneRows for LaneMetrics<'_> {
+    #[inline(always)]
+    fn rows<const N: usize, const D: usize>(
+        &mut self,
+        first: usize,
+        _live: &[bool; N],
+        t: f64,
+        x: &[Lanes<N>; D],
+        u: &[Lanes<N>; 4],
+    ) {
+        // Lanes that are not live hold numbers nobody reads: past the last flight (padding),
+        // or a flight that failed (reported as failed whatever its sums).
+        if first + N > self.sum.len() {
+            let n = first + N;
+            for v in [
+                &mut self.sum,
+                &mut self.settle,
+                &mut self.sat,
+                &mut self.d2,
+                &mut self.limit,
+                &mut self.zero,
+            ] {
+                v.resize(n, 0.0);
+            }
+            self.lowest_cos.resize(n, 1.0);
+            self.times.resize(n, (0, 0.0, 0.0));
+        }
+        if first != self.group.0 || self.group.1 == 0 {
+            if self.group.1 > 0 {
+                self.close_group(N);
+            }
+            self.group = (first, 0, t, t);
+        }
+        // v·0 is ±0 for a finite v and NaN otherwise.
+        let mut zero = load::<N>(&self.zero, first);
+        for v in x {
+            zero = zero + *v * 0.0;
+        }
+        store(&mut self.zero, first, zero);
+        if self.group.1 > 0 {
+            // The previous row holds until this one.
+            let dt = t - self.group.3;
+            let d0 = load::<N>(&self.d2, first);
+            let sum = load::<N>(&self.sum, first) + d0 * dt;
+            store(&mut self.sum, first, sum);
+            let sat = load::<N>(&self.sat, first);
+            let limit0 = load::<N>(&self.limit, first).gt(Lanes::splat(0.0));
+            store(&mut self.sat, first, Real::select(limit0, sat + dt, sat));
+        }
+        // The squared distance to the reference (the same sum as `push`'s: a square is never
+        // −0, so its leading zero changes no bit).
+        // (Loops, not closures, here: a closure would be compiled without the batch kernel's
+        // target features, and might be left out of line.)
+        let mut r = [Lanes::<N>::splat(0.0); 3];
+        match &self.shared {
+            Some(reference) => {
+                let pos = reference.at(t).pos;
+                for k in 0..3 {
+                    r[k] = Lanes::splat(pos[k]);
+                }
+            }
+            None => {
+                let last = self.references.len() - 1;
+                for l in 0..N {
+                    let pos = self.references[(first + l).min(last)].at(t).pos;
+                    for k in 0..3 {
+                        r[k].0[l] = pos[k];
+                    }
+                }
+            }
+        }
+        let (e0, e1, e2) = (x[0] - r[0], x[1] - r[1], x[2] - r[2]);
+        let d2 = e0 * e0 + e1 * e1 + e2 * e2;
+        store(&mut self.d2, first, d2);
+        let settle = load::<N>(&self.settle, first);
+        store(
+            &mut self.settle,
+            first,
+            Real::select(d2.gt(Lanes::splat(0.05 * 0.05)), Lanes::splat(t), settle),
+        );
+        // The body z axis' vertical component, clamped to [−1, 1] as f64::clamp does (a NaN
+        // stays NaN, and f64::min below keeps the lowest so far over it).
+        let c = rotation(&quaternion(&x[..]))[2][2];
+        let (one, minus_one) = (Lanes::<N>::splat(1.0), Lanes::<N>::splat(-1.0));
+        let c = Real::select(minus_one.gt(c), minus_one, c);
+        let c = Real::select(c.gt(one), one, c);
+        let lowest = load::<N>(&self.lowest_cos, first);
+        store(
+            &mut self.lowest_cos,
+            first,
+            Real::select(lowest.gt(c), c, lowest),
+        );
+        // A command at a limit: any of the four motor speeds at or beyond one.
+        let (hi, lo) = (
+            Lanes::<N>::splat(self.sat_hi),
+            Lanes::<N>::splat(self.sat_lo),
+        );
+        let mut at = [0u64; N];
+        for w in u {
+            let (a, b) = (hi.le(*w), w.le(lo));
+            for (l, m) in at.iter_mut().enumerate() {
+                *m |= a.0[l] | b.0[l];
+            }
+        }
+        let limit = Real::select(LaneMask(at), one, Lanes::splat(0.0));
+        store(&mut self.limit, first, limit);
+        self.group.1 += 1;
+        self.group.3 = t;
+    }
+}
+
 impl Metrics {
     /// The metrics of a flight that failed: all NaN, crashed.
     pub fn failed() -> Metrics {
@@ -474,6 +706,87 @@ mod tests {
             let m = acc.finish();
             assert_eq!(m.saturation_time, 0.75, "{kind}: {m:?}");
         }
+    }
+
+    #[test]
+    fn metrics_in_lanes_are_bitwise_those_row_by_row() {
+        // Five closed-loop 3D flights (one group of four lanes and one of a single flight and
+        // three padding lanes) with different references, so that each lane evaluates its own;
+        // rows that cross the settling radius, the motor limits and tilt, one flight whose state
+        // turns infinite. Every metric, bit for bit, as `MetricsAcc::push` gives it.
+        let scenario = |z: f64| {
+            let text = format!(
+                "[model]\nkind = \"3d\"\n[solver]\nmethod = \"rk4\"\ndt = 0.01\n\
+                 [controller]\nkind = \"geometric\"\n[mission]\n\
+                 waypoints = [{{ position = [0.0, 0.0, {z}], hold = 0.4 }}, \
+                 {{ position = [0.5, -0.25, 1.5], hold = 1.0 }}]\n"
+            );
+            quadsim::scenario::parse(&text, std::path::Path::new("m.toml")).unwrap()
+        };
+        let ss: Vec<Scenario> = (0..5).map(|i| scenario(1.0 + 0.1 * i as f64)).collect();
+        let refs: Vec<&Scenario> = ss.iter().collect();
+        let v = &ss[0].vehicle;
+        let (lo, hi) = (v.omega_min, v.omega_max);
+        let state = |i: usize, k: usize| -> [f64; 17] {
+            let (a, b) = (i as f64, k as f64);
+            let mut x = [0.0; 17];
+            x[0] = 0.03 * (a + 1.0) * (0.7 * b).sin();
+            x[1] = -0.02 * (0.3 * b + a).cos();
+            x[2] = 1.0 + 0.1 * a - 0.2 * (0.5 * b).sin();
+            x[3] = 0.1 * b;
+            let roll = 0.2 * (a - 2.0) * (0.9 * b).cos();
+            x[6] = (roll / 2.0).cos();
+            x[7] = (roll / 2.0).sin();
+            x[9] = 0.01 * a;
+            x[16] = 2000.0 + a;
+            if i == 3 && k == 6 {
+                x[12] = f64::INFINITY;
+            }
+            x
+        };
+        let cmd = |i: usize, k: usize| -> [f64; 4] {
+            match (i + k) % 4 {
+                0 => [hi, 1500.0, 1500.0, 1500.0],
+                1 => [1500.0, 1500.0, lo, 1500.0],
+                _ => [1500.0 + i as f64, 1600.0, 1700.0, 1800.0 - k as f64],
+            }
+        };
+        let times: Vec<f64> = (0..12).map(|k| 0.13 * k as f64).collect();
+        let mut lanes = LaneMetrics::new(&refs).expect("closed-loop 3D flights");
+        for first in [0, 4] {
+            for (k, &t) in times.iter().enumerate() {
+                let x: [Lanes<4>; 17] =
+                    std::array::from_fn(|j| Lanes::from_fn(|l| state((first + l).min(4), k)[j]));
+                let u: [Lanes<4>; 4] =
+                    std::array::from_fn(|j| Lanes::from_fn(|l| cmd((first + l).min(4), k)[j]));
+                let live = std::array::from_fn(|l| first + l < 5);
+                lanes.rows(first, &live, t, &x, &u);
+            }
+        }
+        let got = lanes.finish();
+        let bits = |m: &Result<Metrics, &str>| match m {
+            Ok(m) => Ok([
+                m.final_error,
+                m.rms_error,
+                m.max_tilt_deg,
+                m.saturation_time,
+                m.settling_time,
+            ]
+            .map(f64::to_bits)),
+            Err(e) => Err(e.to_string()),
+        };
+        for (i, s) in ss.iter().enumerate() {
+            let mut one = MetricsAcc::new(s);
+            for (k, &t) in times.iter().enumerate() {
+                one.push(t, &state(i, k), &cmd(i, k));
+            }
+            assert_eq!(bits(&got[i].result()), bits(&one.result()), "flight {i}");
+        }
+        // The flights differ, and the infinite state is a failure.
+        assert_ne!(bits(&got[0].result()), bits(&got[1].result()));
+        assert!(got[3].result().is_err());
+        let m = got[1].result().unwrap();
+        assert!(m.saturation_time > 0.0 && m.settling_time > 0.0 && m.max_tilt_deg > 1.0);
     }
 
     #[test]

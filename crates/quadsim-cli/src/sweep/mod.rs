@@ -45,7 +45,8 @@ use anyhow::Context as _;
 use quadsim::scenario::{Scenario, ScenarioError};
 use rayon::prelude::*;
 
-use metrics::{metrics, Columns, Metrics, MetricsAcc};
+use metrics::{metrics, Columns, LaneMetrics, Metrics, MetricsAcc};
+use quadsim::sim::batch::{simulate_3d_batch, simulate_3d_batch_rows, Width};
 use spec::Sweep;
 pub use summary::{merge, merge_until};
 use summary::{Provenance, SummaryWriter};
@@ -98,12 +99,20 @@ fn run_samples(
     if let Some((ss, flights)) = batch {
         let method = &ss[0].method;
         if ss.iter().all(|s| s.method == *method) {
-            let mut accs: Vec<MetricsAcc> = ss.iter().map(|s| MetricsAcc::new(s)).collect();
-            if let Ok(ok) =
-                quadsim::sim::batch::simulate_3d_batch(&flights, method, |i, t, x, u| {
-                    accs[i].push(t, x, u)
-                })
-            {
+            // The metrics in lanes where they can be (closed-loop flights with the same motor
+            // limits, as a sweep's are), else row by row.
+            let flown = match LaneMetrics::new(&ss) {
+                Some(mut lanes) => {
+                    simulate_3d_batch_rows(Width::Auto, &flights, method, &mut lanes)
+                        .map(|ok| (lanes.finish(), ok))
+                }
+                None => {
+                    let mut accs: Vec<MetricsAcc> = ss.iter().map(|s| MetricsAcc::new(s)).collect();
+                    simulate_3d_batch(&flights, method, |i, t, x, u| accs[i].push(t, x, u))
+                        .map(|ok| (accs, ok))
+                }
+            };
+            if let Ok((accs, ok)) = flown {
                 // Batched ideal flights have no extras: no estimate, a calm wind (a sweep of a
                 // windy scenario may vary its wind down to none).
                 return Some(batch_outcomes(&accs, &ok, |_, m| {
@@ -130,7 +139,7 @@ fn run_samples(
 /// The outcomes of `scenarios` flown side by side with their extras, where every one is a
 /// batchable flight with extras of one structure and one method; `None` otherwise.
 fn batch_with_extras(scenarios: &[Result<Scenario, ScenarioError>]) -> Option<Vec<Outcome>> {
-    use quadsim::sim::batch::{simulate_3d_batch_with, Width};
+    use quadsim::sim::batch::simulate_3d_batch_with;
     let mut ss = Vec::with_capacity(scenarios.len());
     let mut flights = Vec::with_capacity(scenarios.len());
     let mut extras = Vec::with_capacity(scenarios.len());
