@@ -124,6 +124,28 @@ pub fn array<T: Real, const M: usize>(mut f: impl FnMut(usize) -> T) -> [T; M] {
 #[repr(transparent)]
 pub struct Lanes<const N: usize>(pub [f64; N]);
 
+/// The values of `v` as one contiguous slice, lane by lane within each element. With 8 lanes
+/// (AVX-512) LLVM vectorises a loop over the elements of `v` whose body acts on whole lanes
+/// with gathers and scatters, and an element-wise loop over this slice with plain vector
+/// loads; with 4 lanes (AVX2) the loop over whole lanes is the better one (the flat loop of
+/// 17·4 values ends in a scalar remainder).
+#[inline(always)]
+#[allow(unsafe_code)]
+pub fn flat_mut<const N: usize>(v: &mut [Lanes<N>]) -> &mut [f64] {
+    let len = v.len() * N;
+    // SAFETY: `Lanes<N>` is `repr(transparent)` over `[f64; N]`, so a slice of them is
+    // `len` contiguous, initialised f64 values, borrowed mutably for the same lifetime.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f64>(), len) }
+}
+
+/// [`flat_mut`] for shared slices.
+#[inline(always)]
+#[allow(unsafe_code)]
+pub fn flat<const N: usize>(v: &[Lanes<N>]) -> &[f64] {
+    // SAFETY: as in `flat_mut`.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<f64>(), v.len() * N) }
+}
+
 impl<const N: usize> Lanes<N> {
     /// The lanes `f(0), …, f(N − 1)`.
     #[inline(always)]

@@ -12,14 +12,17 @@
 //! target's baseline (SSE2 on x86-64) with 4 lanes. AVX-512 with 8 lanes (F, DQ and VL) is
 //! there on request ([`Width::Avx512`]); it is slower than AVX2 on both CPUs it was measured on
 //! (`QS_WIDTH=avx512|avx2|baseline cargo run --release -p quadsim --example bench_cases --
-//! batch`): on an AMD EPYC (Zen 4) 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core,
-//! on the Xeon of bench/RESULTS.md 1.2–1.3·10^7 against 2.2–2.6·10^7 (the compiler moves
-//! eight-lane values with gathers and scatters).
+//! batch`): on an AMD EPYC (Zen 4) 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core
+//! (an older kernel), on the Xeon of bench/RESULTS.md 1.4–1.5·10^7 against 2.8–2.9·10^7. LLVM
+//! still moves eight-lane values with gathers and scatters in parts of the kernel, and given
+//! AVX-512 with four lanes it packs pairs of four-lane values into 512-bit registers
+//! (1.7·10^7): a layout that avoids both needs explicit vector types, which stable Rust's
+//! portable SIMD does not offer yet.
 
 use super::{check_timing, check_x0, euler_steps, Extras, Flight, Method, SimError};
 use crate::control::geometric::{command, Se3, Target};
 use crate::control::{Geometric, Timing};
-use crate::lanes::{Lanes, Real};
+use crate::lanes::{flat, flat_mut, Lanes, Real};
 use crate::model::quad3d::{deriv, normalize, Plant, CONTACT, QUAT};
 use crate::model::{Dynamics, Ground, Quad3d};
 use crate::reference::Reference;
@@ -878,8 +881,15 @@ fn axpy<const N: usize, const D: usize>(
     a: f64,
     k: &[Lanes<N>; D],
 ) {
-    for i in 0..D {
-        y[i] = x[i] + k[i] * a;
+    if N <= 4 {
+        for i in 0..D {
+            y[i] = x[i] + k[i] * a;
+        }
+    } else {
+        let (x, k) = (flat(x), flat(k));
+        for (i, yi) in flat_mut(y).iter_mut().enumerate() {
+            *yi = x[i] + k[i] * a;
+        }
     }
 }
 
@@ -909,8 +919,14 @@ pub(crate) fn euler_step<const N: usize, const D: usize>(
 ) {
     let k1 = &mut w.k[0];
     rhs(p, x, u, wind, k1);
-    for i in 0..D {
-        x[i] = x[i] + k1[i] * h;
+    if N <= 4 {
+        for i in 0..D {
+            x[i] = x[i] + k1[i] * h;
+        }
+    } else {
+        for (xi, ki) in flat_mut(x).iter_mut().zip(flat(k1)) {
+            *xi += ki * h;
+        }
     }
 }
 
@@ -939,8 +955,15 @@ pub(crate) fn rk4_step<const N: usize, const D: usize>(
     let sixth = h / 6.0;
     // x + (h/6)·(k1 + 2·(k2 + k3) + k4), the operations of `quadsim_ode::rk4_step` in its
     // order (products with a scalar commute bit for bit).
-    for i in 0..D {
-        x[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+    if N <= 4 {
+        for i in 0..D {
+            x[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+        }
+    } else {
+        let (a, b, c, d) = (flat(k1), flat(k2), flat(k3), flat(k4));
+        for (i, xi) in flat_mut(x).iter_mut().enumerate() {
+            *xi += (a[i] + (b[i] + c[i]) * 2.0 + d[i]) * sixth;
+        }
     }
 }
 
