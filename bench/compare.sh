@@ -13,6 +13,15 @@
 # QS_REPEAT_ARENSTORF (200), QS_REPEAT_FLIGHT (50), QS_REPEAT_BATCH (7), PY_REPEAT_ODE (20),
 # PY_REPEAT_ROTORPY (3), PY_REPEAT_3D (3), OCTAVE_REPEAT (10), OCTAVE_REPEAT_3D (3); the largest
 # sweep with QS_SWEEP_MAX (1000000).
+#
+# Crazyflow like for like (bench/crazyflow_flight.py, the batch case's hover flights in
+# Crazyflow's simulator, the whole flight one compiled JAX call): crazyflow is installed with pip
+# into a virtual environment of its own, QS_CRAZYFLOW_VENV
+# (~/.cache/quadsim-bench/crazyflow-venv), when it is missing there; QS_CRAZYFLOW_ROUNDS (3)
+# rounds alternate `bench_cases batch --repeat QS_REPEAT_BATCH_CF` (3) with Crazyflow on one thread
+# and sharded over one CPU device per core, QS_REPEAT_CRAZYFLOW (3) timed flights per batch size
+# of QS_CRAZYFLOW_SIZES (256,2000,8192); about 4 minutes on 2 cores. QS_SKIP_CRAZYFLOW=1
+# skips it (as does a failed install: the section then says so).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -42,6 +51,21 @@ if ! python3 -c "import rotorpy" >/dev/null 2>&1; then
     echo "== installing rotorpy" >&2
     python3 -m pip install rotorpy >&2
 fi
+# Crazyflow (JAX on CPU, MuJoCo) in a virtual environment of its own; a failed install skips its
+# part instead of stopping the run.
+CF_VENV="${QS_CRAZYFLOW_VENV:-$HOME/.cache/quadsim-bench/crazyflow-venv}"
+CF_PY="$CF_VENV/bin/python"
+CRAZYFLOW_STATUS=ok
+if [ "${QS_SKIP_CRAZYFLOW:-0}" = 1 ]; then
+    CRAZYFLOW_STATUS="skipped (QS_SKIP_CRAZYFLOW=1)"
+elif ! "$CF_PY" -c "import crazyflow" >/dev/null 2>&1; then
+    echo "== installing crazyflow into $CF_VENV" >&2
+    if ! { python3 -m venv "$CF_VENV" && "$CF_PY" -m pip install crazyflow; } >&2 \
+        || ! "$CF_PY" -c "import crazyflow" >/dev/null 2>&1; then
+        CRAZYFLOW_STATUS="skipped: installing crazyflow into $CF_VENV failed"
+        echo "== $CRAZYFLOW_STATUS" >&2
+    fi
+fi
 
 : >"$RAW"
 echo "== quadsim" >&2
@@ -63,6 +87,33 @@ echo "== Octave ode45" >&2
 OCT_OUT="$(REPEAT="${OCTAVE_REPEAT:-10}" REPEAT_3D="${OCTAVE_REPEAT_3D:-3}" \
     octave-cli --no-gui --norc bench/compare_octave.m || true)"
 printf '%s\n' "$OCT_OUT" | grep '^{' >>"$RAW"
+if [ "$CRAZYFLOW_STATUS" = ok ]; then
+    # Rounds alternate quadsim's batch case with Crazyflow's, so that both see the same state of
+    # the machine; the quadsim lines are renamed batch_vs_crazyflow.
+    CF_ROUNDS="${QS_CRAZYFLOW_ROUNDS:-3}"
+    # Crazyflow on one core (XLA pinned to one thread), then on every core (the worlds sharded
+    # over one CPU device per core).
+    CF_RUNS=("--devices 1 --threads 1")
+    if [ "$(nproc)" -gt 1 ]; then CF_RUNS+=("--devices $(nproc)"); fi
+    echo "== Crazyflow against quadsim's batch, $CF_ROUNDS alternating rounds" >&2
+    for round in $(seq "$CF_ROUNDS"); do
+        "$EXE" batch --repeat "${QS_REPEAT_BATCH_CF:-3}" \
+            | sed 's/"case":"batch"/"case":"batch_vs_crazyflow"/' >>"$RAW"
+        for cf_args in "${CF_RUNS[@]}"; do
+            echo "   round $round: Crazyflow $cf_args" >&2
+            rc=0
+            # shellcheck disable=SC2086 # cf_args is a list of options
+            CF_OUT="$("$CF_PY" bench/crazyflow_flight.py --sizes "${QS_CRAZYFLOW_SIZES:-256,2000,8192}" \
+                --repeat "${QS_REPEAT_CRAZYFLOW:-3}" $cf_args)" || rc=$?
+            printf '%s\n' "$CF_OUT" | grep '^{' >>"$RAW" || true
+            if [ "$rc" -ne 0 ]; then
+                CRAZYFLOW_STATUS="failed: bench/crazyflow_flight.py $cf_args exited $rc in round $round"
+                echo "== $CRAZYFLOW_STATUS" >&2
+                break 2
+            fi
+        done
+    done
+fi
 echo "== quadsim sweep, 10^3 .. ${QS_SWEEP_MAX:-1000000} samples" >&2
 python3 - "$QUADSIM" "$ROOT/examples/sweep_mass_tilt_3d.toml" "$SWEEP_OUT" \
     "${QS_SWEEP_MAX:-1000000}" >>"$RAW" <<'EOF_SWEEP'
@@ -88,13 +139,14 @@ cat "$RAW" >&2
 OCTAVE_VERSION="$(octave-cli --version 2>/dev/null | head -1 || true)"
 RUSTC_VERSION="$(rustc --version)"
 CPU="$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//' || true)"
-export OCTAVE_VERSION RUSTC_VERSION CPU
+export OCTAVE_VERSION RUSTC_VERSION CPU CRAZYFLOW_STATUS
 python3 - "$RAW" "$OUT" <<'EOF'
 import datetime
 import importlib.metadata
 import json
 import os
 import platform
+import statistics
 import sys
 
 import numpy
@@ -104,7 +156,7 @@ raw, out = sys.argv[1], sys.argv[2]
 rows = [json.loads(line) for line in open(raw) if line.startswith("{")]
 by = {}
 for r in rows:
-    if r["case"] not in ("horizon", "sweep"):
+    if r["case"] not in ("horizon", "sweep", "batch_vs_crazyflow") and r["tool"] != "crazyflow":
         by[(r["tool"], r["case"])] = r
 horizon = [r for r in rows if r["case"] == "horizon"]
 sweeps = [r for r in rows if r["case"] == "sweep"]
@@ -204,6 +256,74 @@ L.append(f"| one by one | {b['threads']} | {t(b['scalar_all_s'])} | {b['scalar_s
 L.append(f"| SIMD lanes | 1 | {t(b['single_s'])} | {b['steps_per_s_single']:.3e} | – |")
 L.append(f"| SIMD lanes | {b['threads']} | {t(b['median_s'])} | {b['steps_per_s_all']:.3e} | {b['parallel_efficiency'] * 100:.1f} % |")
 L.append("")
+
+L.append("### Against Crazyflow, like for like\n")
+cf_status = os.environ.get("CRAZYFLOW_STATUS", "ok")
+qs_cf = [r for r in rows if r["case"] == "batch_vs_crazyflow"]
+cf_rows = [r for r in rows if r["tool"] == "crazyflow" and r["case"] == "batch"]
+if cf_status.startswith("skipped") or not (qs_cf and cf_rows):
+    L.append(f"Not measured in this run: {cf_status if cf_status != 'ok' else 'no Crazyflow results'}.\n")
+else:
+    if cf_status != "ok":
+        L.append(f"**Crazyflow's part {cf_status}**: the figures below are those measured before it stopped, the failed run's included.\n")
+    cf0 = cf_rows[0]
+    q1 = statistics.median(r["steps_per_s_single"] for r in qs_cf)
+    qa = statistics.median(r["steps_per_s_all"] for r in qs_cf)
+    qthreads = qs_cf[0]["threads"]
+    L.append(
+        f"The batch case's hover flights (3 s, 1500 steps of 2 ms, starts up to 0.1 m off the setpoint) in "
+        f"Crazyflow {cf0['version']}'s bare simulator (`bench/crazyflow_flight.py`; JAX {cf0['jax']} on CPU, "
+        f"{cf0['dtype']}): the first-principles dynamics with rotor-speed states, its RK4, state control (its "
+        "Mellinger position and attitude controller and mixer) at 500 Hz, every step; the whole flight of all "
+        "worlds one compiled call (`Sim.step(1500)`, Crazyflow's jit over a `lax.scan` of its step). "
+        f"{len(qs_cf)} rounds alternate `bench_cases batch` with Crazyflow on one thread (XLA pinned to it: on "
+        "one CPU device XLA otherwise spreads part of the work over more threads) and with its worlds sharded over "
+        "one CPU device per core (Crazyflow's world mesh); each Crazyflow run times batches of "
+        + ", ".join(cf0["sizes"]) + " worlds (median of "
+        f"{cf0.get('repeat', '?')} flights after a compile, {min(v['compile_s'] for r in cf_rows for v in r['sizes'].values()):.1f}–"
+        f"{max(v['compile_s'] for r in cf_rows for v in r['sizes'].values()):.1f} s), the table its best size. "
+        "Steps/s are flight-steps per second (flights × 1500 / wall time), medians over the rounds.\n"
+    )
+    by_dev = {}
+    for r in cf_rows:
+        by_dev.setdefault((r.get("devices", 1), not r.get("pinned", False)), []).append(r)
+    L.append(f"| tool | threads | steps/s | quadsim 1 thread / this | quadsim {qthreads} threads / this |")
+    L.append("|---|---|---|---|---|")
+    L.append(f"| quadsim SIMD lanes, {qs_cf[0]['flights']} flights | 1 | {q1:.3e} | – | – |")
+    L.append(f"| quadsim SIMD lanes, {qs_cf[0]['flights']} flights | {qthreads} | {qa:.3e} | – | – |")
+    size_rows = []
+    for dev in sorted(by_dev):
+        rs = by_dev[dev]
+        per_size = {n: statistics.median(r["sizes"][n]["steps_per_s"] for r in rs if n in r["sizes"]) for n in rs[0]["sizes"]}
+        busy = {n: statistics.median(r["sizes"][n]["cores_busy"] for r in rs if n in r["sizes"]) for n in rs[0]["sizes"]}
+        best = max(per_size, key=per_size.get)
+        v = per_size[best]
+        ndev, free = dev
+        what = (f"{ndev} CPU devices (world mesh)" if ndev > 1 else "one CPU device") if free else "one thread"
+        threads = "1" if not free else (f"{ndev}" if ndev > 1 else "XLA's")
+        L.append(f"| Crazyflow, {what}, {best} worlds | {threads} ({busy[best]:.2f} cores busy) | {v:.3e} | {q1 / v:.1f}× | {qa / v:.1f}× |")
+        size_rows.append((what, per_size, busy))
+    L.append("")
+    L.append("Crazyflow's steps/s for each batch size (median over the rounds; cores busy = process CPU time / wall time):\n")
+    L.append("| Crazyflow | " + " | ".join(f"{n} worlds" for n in size_rows[0][1]) + " |")
+    L.append("|---|" + "---|" * len(size_rows[0][1]))
+    for what, per_size, busy in size_rows:
+        L.append(f"| {what} | " + " | ".join(f"{per_size[n]:.3e} ({busy[n]:.2f})" for n in per_size) + " |")
+    L.append("")
+    errs = [r["final_error_m"] for r in cf_rows]
+    L.append(
+        f"The flights are checked: the worlds' mean distance from the setpoint at 3 s is {max(errs):.4f} m "
+        f"(Crazyflow's Mellinger controller settles {abs(1 - cf_rows[0]['final_z_mean_m']):.3f} m "
+        f"{'below' if cf_rows[0]['final_z_mean_m'] < 1 else 'above'} the setpoint "
+        f"and {cf_rows[0]['final_xy_error_m'] * 1e3:.1f} mm off it horizontally; the script fails above 0.05 m). "
+        "What still differs: Crazyflow computes in float32, quadsim in float64; Crazyflow's model adds linear body "
+        "drag, the propellers' gyroscopic and reaction torques, affine-quadratic thrust and torque curves in RPM "
+        "and an asymmetric quadratic rotor-speed response where quadsim has k_f ω², a first-order motor lag and "
+        "no aerodynamics; its controller is the firmware's Mellinger cascade (integral terms, PWM clipping), "
+        f"quadsim's the SE(3) geometric controller; its drone is {cf_rows[0].get('drone', 'cf2x_L250')} (32.8 g), "
+        "quadsim's RotorPy's Crazyflie (30 g); Crazyflow's parallelism is XLA's (one process, worlds sharded "
+        "over host devices), quadsim's rayon over chunks of 64 flights in SIMD lanes.\n"
+    )
 
 L.append("### Cost against horizon length (one flight)\n")
 L.append("The flight3d circle flown for 1 … 100 s: ode45 with the controller inside (rtol 1e-6), and RK4 at 2 ms with the controller at 500 Hz (`sim::fly`, whole trajectory kept).\n")
