@@ -76,6 +76,7 @@ echo "== quadsim" >&2
 "$EXE" flight3d_zoh --repeat "${QS_REPEAT_FLIGHT:-50}" >>"$RAW"
 "$EXE" horizon >>"$RAW"
 "$EXE" batch --repeat "${QS_REPEAT_BATCH:-7}" >>"$RAW"
+"$EXE" ports --repeat 7 >>"$RAW"
 echo "== ode_solvers" >&2
 "$EXE" ode_solvers --repeat "${QS_REPEAT_ARENSTORF:-200}" >>"$RAW"
 echo "== SciPy solve_ivp and RotorPy" >&2
@@ -256,6 +257,22 @@ L.append(f"| one by one | {b['threads']} | {t(b['scalar_all_s'])} | {b['scalar_s
 L.append(f"| SIMD lanes | 1 | {t(b['single_s'])} | {b['steps_per_s_single']:.3e} | – |")
 L.append(f"| SIMD lanes | {b['threads']} | {t(b['median_s'])} | {b['steps_per_s_all']:.3e} | {b['parallel_efficiency'] * 100:.1f} % |")
 L.append("")
+ports = by.get(("quadsim", "ports"))
+if ports is not None and ports["mix_per_s"] == ports["mix_per_s"]:
+    # Four-lane f64 arithmetic instructions (vaddpd, vsubpd, vmulpd, vdivpd, vsqrtpd, vmaxpd,
+    # vminpd) the AVX2 kernel executes per RK4 step of a group of 4 flights: callgrind and
+    # bench/instruction_mix.py (bench/RESULTS.md, "The batch kernel against the machine's limit").
+    EXEC_PER_GROUP_STEP = 1101
+    limit = ports["mix_per_s"] * 4 / EXEC_PER_GROUP_STEP
+    L.append(
+        "**FLOP limit** (`bench_cases ports`: independent chains of AVX2 `vmulpd`/`vaddpd`, no fused "
+        f"multiply-add, as the kernel computes): {ports['mul_per_s']:.3e} four-lane multiplications/s, "
+        f"{ports['add_per_s']:.3e} additions/s, {ports['mix_per_s']:.3e}/s mixed in the kernel's proportion "
+        f"(6 : 5), on one core. The kernel executes {EXEC_PER_GROUP_STEP:,} four-lane arithmetic instructions "
+        f"per RK4 step of a group of 4 flights, so at most {ports['mix_per_s']:.3e} × 4 / {EXEC_PER_GROUP_STEP:,} "
+        f"= {limit:.3e} steps/s per core: the SIMD lanes reach {b['steps_per_s_single'] / limit * 100:.0f} % of it "
+        f"on one thread and {b['steps_per_s_all'] / (b['threads'] * limit) * 100:.0f} % on {b['threads']}.\n"
+    )
 
 L.append("### Against Crazyflow, like for like\n")
 cf_status = os.environ.get("CRAZYFLOW_STATUS", "ok")
@@ -384,6 +401,21 @@ target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (flown as RotorPy flies it
 target("10 s closed-loop 3D flight ≥ 10^4× RotorPy (quadsim sim::fly at rtol 1e-6)", ratio(("rotorpy", "flight3d"), ("quadsim", "flight3d")), 1e4, x)
 target(f"batch ≥ 2·10^7 steps/s on 2 cores ({b['threads']} threads here, SIMD lanes)", b["steps_per_s_all"], 2e7, lambda v: f"{v:.3e} steps/s")
 target("batch parallel efficiency ≥ 90 % (SIMD lanes)", b["parallel_efficiency"], 0.9, lambda v: f"{v * 100:.1f} %")
+# Issue 15 (the batch kernel near the machine's limit).
+target(f"issue 15: batch ≥ 5·10^7 steps/s on 2 cores ({b['threads']} threads here, SIMD lanes)", b["steps_per_s_all"], 5e7, lambda v: f"{v:.3e} steps/s")
+cf_best = {}
+for r in rows:
+    if r["tool"] == "crazyflow" and r["case"] == "batch":
+        for n, v in r["sizes"].items():
+            cf_best.setdefault((r.get("devices", 1), r.get("pinned", False), n), []).append(v["steps_per_s"])
+qs_cf_all = [r["steps_per_s_all"] for r in rows if r["case"] == "batch_vs_crazyflow"]
+if cf_best and qs_cf_all:
+    best = max(statistics.median(v) for v in cf_best.values())
+    target("issue 15: ≥ 25× Crazyflow like for like (quadsim on all cores / Crazyflow's best: any size, one thread or all cores)", statistics.median(qs_cf_all) / best, 25, lambda v: f"{v:.1f}×")
+else:
+    target("issue 15: ≥ 25× Crazyflow like for like", None, 25, str)
+big = [r for r in sweeps if r["samples"] == 1_000_000]
+target("issue 15: a 10^6-sample sweep under 40 s (whole process)", (40 / big[0]["wall_s"]) if big else None, 1.0, lambda v: f"{40 / v:.1f} s, {big[0]['peak_rss_mib']:.1f} MiB peak RSS")
 L.append("")
 L.append(
     "Notes. The tools do not take the same number of steps at the same nominal tolerance (the evaluation "

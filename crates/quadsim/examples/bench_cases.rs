@@ -43,7 +43,12 @@
 //! - `ode_solvers`: lab1d, arenstorf and flight3d with `ode_solvers`' Dopri5 at the same
 //!   tolerances (three lines, `"tool":"ode_solvers"`);
 //! - `horizon`: the flight3d circle flown for 1 … 100 s with ode45 and with RK4 at 2 ms (one
-//!   line per horizon).
+//!   line per horizon);
+//! - `ports`: the machine's rate of four-lane f64 multiplications and additions (AVX2, no fused
+//!   multiply-add, the batch kernel's instructions) on one core: independent chains of
+//!   multiplications only, additions only, and both mixed in the kernel's proportion (6 : 5),
+//!   the median of `--repeat` runs each; the batch kernel's FLOP limit is the mixed rate over
+//!   its four-lane arithmetic instructions per step (`bench/RESULTS.md`).
 //!
 //! lab1d, arenstorf and flight3d_rhs also report `median_refine1_s`, the time at `Refine = 1`
 //! (one output row per step, like ode_solvers' sparse output).
@@ -634,6 +639,79 @@ fn width_from_env() -> Width {
     }
 }
 
+/// Four-lane operations per second of `MULS` multiplication chains and `ADDS` addition
+/// chains side by side (independent, so that the rate is the ports', not a latency), on this
+/// thread, written with AVX2 intrinsics (`vmulpd`/`vaddpd` on ymm registers, the batch
+/// kernel's instructions) so that the compiler cannot reshape the loop; `NaN` without AVX2.
+fn port_rate<const MULS: usize, const ADDS: usize>(iters: u64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    #[target_feature(enable = "avx2")]
+    unsafe fn chains<const MULS: usize, const ADDS: usize>(iters: u64) -> f64 {
+        use std::arch::x86_64::*;
+        // Factors near 1 and a small addend keep the values normal for 10^8 iterations; the
+        // starting values are opaque to the compiler.
+        let c = _mm256_set_pd(1.000_000_01, 1.000_000_02, 0.999_999_99, 1.0);
+        let d = _mm256_set1_pd(std::hint::black_box(1e-9));
+        let start = std::hint::black_box(1.0);
+        let mut m = [_mm256_set1_pd(start); MULS];
+        let mut a = [_mm256_set1_pd(start); ADDS];
+        for (i, v) in m.iter_mut().enumerate() {
+            *v = _mm256_add_pd(*v, _mm256_set1_pd(i as f64));
+        }
+        for _ in 0..iters {
+            for v in &mut m {
+                *v = _mm256_mul_pd(*v, c);
+            }
+            for v in &mut a {
+                *v = _mm256_add_pd(*v, d);
+            }
+        }
+        let mut sum = _mm256_set1_pd(0.0);
+        for v in m.iter().chain(&a) {
+            sum = _mm256_add_pd(sum, *v);
+        }
+        let mut out = [0.0; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), sum);
+        out.iter().sum()
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        let t0 = Instant::now();
+        // SAFETY: AVX2 was detected on this CPU.
+        #[allow(unsafe_code)]
+        std::hint::black_box(unsafe { chains::<MULS, ADDS>(iters) });
+        return (iters * (MULS + ADDS) as u64) as f64 / t0.elapsed().as_secs_f64();
+    }
+    let _ = iters;
+    f64::NAN
+}
+
+/// The `ports` case: four-lane multiplications, additions and the kernel's mix per second.
+fn ports(repeat: usize) -> Result<Report, String> {
+    let iters = 20_000_000;
+    let (mut mul, mut add, mut mix) = (Vec::new(), Vec::new(), Vec::new());
+    port_rate::<6, 5>(iters / 10); // warm-up
+    for _ in 0..repeat.max(1) {
+        mul.push(port_rate::<12, 0>(iters));
+        add.push(port_rate::<0, 12>(iters));
+        mix.push(port_rate::<6, 5>(iters));
+    }
+    let mix_rate = median(&mut mix);
+    Ok(Report {
+        median_s: f64::NAN,
+        evals: f64::NAN,
+        end_error: f64::NAN,
+        steps: f64::NAN,
+        extra: format!(
+            ",\"mul_per_s\":{},\"add_per_s\":{},\"mix_per_s\":{},\"mix\":\"6:5\"",
+            num(median(&mut mul)),
+            num(median(&mut add)),
+            num(mix_rate)
+        ),
+    })
+}
+
 /// Envs of the `vector` case.
 const VECTOR_N: usize = 4096;
 /// Action periods of one `vector` run (1 s at 100 Hz).
@@ -922,6 +1000,7 @@ fn main() -> ExitCode {
         "batch" => batch(repeat.unwrap_or(3)),
         "fidelity" => fidelity(repeat.unwrap_or(5)),
         "vector" => vector(repeat.unwrap_or(5)),
+        "ports" => ports(repeat.unwrap_or(7)),
         _ => {
             eprintln!("{usage}");
             return ExitCode::from(2);
