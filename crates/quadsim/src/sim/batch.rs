@@ -12,10 +12,10 @@
 //! target's baseline (SSE2 on x86-64) with 4 lanes. AVX-512 with 8 lanes (F, DQ and VL) is
 //! there on request ([`Width::Avx512`]); it is slower than AVX2 on both CPUs it was measured on
 //! (`QS_WIDTH=avx512|avx2|baseline cargo run --release -p quadsim --example bench_cases --
-//! batch`): on an AMD EPYC (Zen 4) 7.3–7.8·10^6 against 1.02–1.05·10^7 RK4 steps/s on one core
-//! (an older kernel), on the Xeon of bench/RESULTS.md 1.4–1.5·10^7 against 2.8–2.9·10^7. LLVM
-//! still moves eight-lane values with gathers and scatters in parts of the kernel, and given
-//! AVX-512 with four lanes it packs pairs of four-lane values into 512-bit registers
+//! batch`): on the AMD EPYC VM of bench/RESULTS.md 1.4–1.5·10^7 against 2.8–2.9·10^7 RK4
+//! steps/s on one core, on an Intel Xeon VM (an older kernel) 2.5·10^7 against 4.2·10^7 on
+//! two. LLVM still moves eight-lane values with gathers and scatters in parts of the kernel,
+//! and given AVX-512 with four lanes it packs pairs of four-lane values into 512-bit registers
 //! (1.7·10^7): a layout that avoids both needs explicit vector types, which stable Rust's
 //! portable SIMD does not offer yet.
 
