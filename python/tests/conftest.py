@@ -9,14 +9,39 @@ under CI (the `CI` environment variable), where a skip would hide a failure.
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
+
+
+@pytest.fixture
+def interrupt_after():
+    """`interrupt_after(seconds)` sends this process SIGINT (Ctrl-C) after `seconds`, with
+    Python's own SIGINT handler installed for the test and the previous one restored after it.
+    A process started in the background by a non-interactive shell inherits SIGINT ignored:
+    then no KeyboardInterrupt would come, and the long run the test interrupts would go on
+    (an unbounded ode45 grew to 24 GB that way)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timers = []
+
+    def start(seconds: float) -> None:
+        t = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+        t.start()
+        timers.append(t)
+
+    try:
+        yield start
+    finally:
+        for t in timers:
+            t.cancel()
+        signal.signal(signal.SIGINT, previous)
 
 
 def need(condition: bool, why: str) -> None:

@@ -3,8 +3,6 @@ outputs) as the built-in ones; checked against closed-form physics and the ODE c
 
 import math
 import os
-import signal
-import threading
 
 import numpy as np
 import pytest
@@ -126,15 +124,11 @@ def test_controller_errors_propagate_and_bad_commands_are_refused():
             quadsim.run(scenario(), controller=lambda t, x, ref: [bad] * 4)
 
 
-def test_ctrl_c_interrupts_a_long_flight():
-    t = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            # 3·10^6 ticks of a Python call each: about 10 s without the interrupt.
-            quadsim.run(scenario(hold=3e4, rate=100, dt=0.01), controller=lambda t, x, ref: [HOVER] * 4)
-    finally:
-        t.cancel()
+def test_ctrl_c_interrupts_a_long_flight(interrupt_after):
+    interrupt_after(0.5)
+    with pytest.raises(KeyboardInterrupt):
+        # 3·10^6 ticks of a Python call each: about 10 s without the interrupt.
+        quadsim.run(scenario(hold=3e4, rate=100, dt=0.01), controller=lambda t, x, ref: [HOVER] * 4)
 
 
 def test_a_python_controllers_run_writes_the_scenarios_files(tmp_path):

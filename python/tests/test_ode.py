@@ -2,9 +2,6 @@
 the Rust solver on every MATLAB case its tests use, events, dense output, bad input."""
 
 import math
-import os
-import signal
-import threading
 
 import numpy as np
 import pytest
@@ -174,17 +171,8 @@ def test_bad_input_raises_a_clear_exception(call, exc, text):
     assert text in str(info.value)
 
 
-def _interrupt_after(seconds):
-    t = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t.start()
-    return t
-
-
-def test_ctrl_c_interrupts_a_long_ode45():
+def test_ctrl_c_interrupts_a_long_ode45(interrupt_after):
     # About 10^9 steps: without the interrupt this would run for hours.
-    t = _interrupt_after(0.5)
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            quadsim.ode45(lambda t, y: -y, [0, 1e9], [1.0], max_step=1.0)
-    finally:
-        t.cancel()
+    interrupt_after(0.5)
+    with pytest.raises(KeyboardInterrupt):
+        quadsim.ode45(lambda t, y: -y, [0, 1e9], [1.0], max_step=1.0)

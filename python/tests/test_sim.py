@@ -4,7 +4,6 @@
 import os
 import signal
 import subprocess
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -245,14 +244,10 @@ def test_sweep_of_a_dict_and_bad_arguments():
         quadsim.sweep(EXAMPLES / "planar_2d.toml", samples=2)
 
 
-def test_ctrl_c_interrupts_a_long_sweep():
-    t = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            quadsim.sweep(EXAMPLES / "sweep_mass_tilt_3d.toml", samples=10**7, seed=1)
-    finally:
-        t.cancel()
+def test_ctrl_c_interrupts_a_long_sweep(interrupt_after):
+    interrupt_after(1.0)
+    with pytest.raises(KeyboardInterrupt):
+        quadsim.sweep(EXAMPLES / "sweep_mass_tilt_3d.toml", samples=10**7, seed=1)
 
 
 def test_vehicles_and_check():
