@@ -439,10 +439,8 @@ impl<'a> MetricsAcc<'a> {
 pub struct LaneMetrics<'a> {
     /// One accumulator per flight, which [`LaneMetrics::finish`] fills from the lanes.
     accs: Vec<MetricsAcc<'a>>,
-    /// Every flight's reference (`Some` when they all share it: evaluated once per row).
-    shared: Option<Reference>,
-    /// Each flight's reference (used when they differ).
-    references: Vec<Reference>,
+    /// The flights share their reference (each accumulator's): evaluated once per row.
+    shared: bool,
     // Per flight (padded), as in `MetricsAcc`: Σ d²·Δt, the settling time, the lowest
     // body-z vertical component, the saturated time, the last row's d² and whether its
     // command was at a limit (1 or 0), and Σ v·0 over every state value (NaN once one is not
@@ -488,11 +486,7 @@ impl<'a> LaneMetrics<'a> {
         {
             return None;
         }
-        let references: Vec<Reference> = accs.iter().filter_map(|a| a.reference.clone()).collect();
-        let shared = references
-            .iter()
-            .all(|r| *r == references[0])
-            .then(|| references[0].clone());
+        let shared = accs.iter().all(|a| a.reference == first.reference);
         let (sat_hi, sat_lo) = (first.sat_hi, first.sat_lo);
         if accs
             .iter()
@@ -505,7 +499,6 @@ impl<'a> LaneMetrics<'a> {
         let n = accs.len().next_multiple_of(8);
         Some(LaneMetrics {
             shared,
-            references,
             sum: vec![0.0; n],
             settle: vec![0.0; n],
             lowest_cos: vec![1.0; n],
@@ -599,23 +592,27 @@ impl LaneRows for LaneMetrics<'_> {
         }
         // The squared distance to the reference (the same sum as `push`'s: a square is never
         // −0, so its leading zero changes no bit).
-        // (Loops, not closures, here: a closure would be compiled without the batch kernel's
-        // target features, and might be left out of line.)
+        // (No lane arithmetic in closures here: a closure would be compiled without the batch
+        // kernel's target features; `at` below only evaluates a reference, in scalars.)
         let mut r = [Lanes::<N>::splat(0.0); 3];
-        match &self.shared {
-            Some(reference) => {
-                let pos = reference.at(t).pos;
-                for k in 0..3 {
-                    r[k] = Lanes::splat(pos[k]);
-                }
+        // (`new` admits closed-loop flights only: every accumulator has a reference.)
+        let at = |i: usize| {
+            self.accs[i]
+                .reference
+                .as_ref()
+                .map_or([0.0; 3], |r| r.at(t).pos)
+        };
+        if self.shared {
+            let pos = at(0);
+            for k in 0..3 {
+                r[k] = Lanes::splat(pos[k]);
             }
-            None => {
-                let last = self.references.len() - 1;
-                for l in 0..N {
-                    let pos = self.references[(first + l).min(last)].at(t).pos;
-                    for k in 0..3 {
-                        r[k].0[l] = pos[k];
-                    }
+        } else {
+            let last = self.accs.len() - 1;
+            for l in 0..N {
+                let pos = at((first + l).min(last));
+                for k in 0..3 {
+                    r[k].0[l] = pos[k];
                 }
             }
         }
