@@ -865,7 +865,7 @@ impl Validator<'_> {
                     return Err(self.err(
                         key,
                         format!(
-                            "segment {}: mode '{mode}' with these keys is not a mode (ascend, hover, descend; thrust = N with mode \"thrust\"; motor_speeds = [4 × rad/s] with mode \"speeds\")",
+                            "segment {}: mode {mode:?} with these keys is not a mode (ascend, hover, descend; thrust = N with mode \"thrust\"; motor_speeds = [4 × rad/s] with mode \"speeds\")",
                             i + 1
                         ),
                     ))
